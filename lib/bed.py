@@ -1,12 +1,5 @@
 """The plane sleeper - ballast - asphalt graded gravel - subgrade bed (run under yade).
 
-STATUS: work in progress (issue 3). Building, bonding the asphalt layer and
-stacking the layers work; settling does not: with the absorbing bands on, a few
-ballast clumps keep moving at ~0.3 m/s (rms ~0.03 m/s after 60k steps, smoke);
-with them off (boundary_damping=0) the first stage settles, but after the second
-engine rebuild in _trim_ballast the bed falls through the bottom wall. Neither
-the bed nor the resistance test is part of `make study` yet.
-
 A longitudinal section of the track (paper Section 2.2, Figure 9): x along the
 track, y up, z out of plane. From the bottom:
 
@@ -34,10 +27,20 @@ layer (rho * Vp per unit area; Vp = sqrt(M / rho)). YADE has no absorbing
 boundary class; this band plays the role of PFC's damped walls (the paper's
 damping coefficient 0.8).
 
-Preparation: the ballast is placed by random sequential addition, then the
-whole bed settles under gravity until the unbalanced-force ratio falls below
-``settle_unbalanced``; the settled state is cached with O.save, keyed by every
-parameter that shapes it, so repeated runs skip the settling.
+Preparation (see :func:`_settle`): the ballast is deposited without the
+sleepers by dropping clumps onto the pile, with little friction (as vibratory
+compaction does), and settles under gravity until the unbalanced-force ratio
+falls below ``settle_unbalanced`` (or motion has died out with the forces nearly
+balanced). The friction is restored, the crib profiled to its level, a pocket
+excavated per sleeper and the sleepers set in; the bed settles again under
+their weight. The settled state is cached with O.save, keyed by every parameter
+that shapes it, so repeated runs skip the settling. The absorbing bands are off
+while settling (a dashpot against absolute velocity only slows it) and
+:func:`set_absorbing` switches them on for the dynamic tests.
+
+Timestep: :func:`_start_timestep` sets a conservative dt before settling,
+because YADE's GlobalStiffnessTimeStepper ignores contacts without force (the
+stress-free bonds) and raises dt by at most 5 % per update.
 """
 import hashlib
 import json
@@ -70,15 +73,19 @@ SLEEPER_TOP_WIDTH_M = 0.20
 SLEEPER_HEIGHT_M = 0.23
 SLEEPER_LENGTH_M = 2.6
 BALLAST_MIN_MM = 16.0  # below the 22.4 mm sieve (3 % passing): assumed lower bound of the ballast
-# Ballast is placed loose (random addition, ~50 % solid) and compacts by about a
-# fifth when it settles (measured: 0.30 m placed -> 0.24 m settled). So the
-# ballast under the sleepers is placed this much thicker, the sleepers are held
-# above it while it settles, then released onto it; the crib is placed over a
-# taller region and trimmed to the buried depth, as a ballast regulator
-# profiles a dumped and compacted bed.
-BALLAST_COMPACTION_ALLOWANCE = 0.26
-BALLAST_OVERFILL = 0.45
-SETTLE_DAMPING = 0.7  # local damping while preparing the bed (not physics, just faster equilibrium)
+# The ballast is deposited without the sleepers, by dropping clumps onto the
+# pile (~67 % solid), and compacts further as it settles under gravity; a
+# BALLAST_OVERFILL share more than the crib level needs is deposited and the
+# excess trimmed off, as a ballast regulator profiles a dumped and compacted bed.
+BALLAST_OVERFILL = 0.12
+DROP_TRIES = 40  # drop positions tried per clump (the lowest landing wins): denser pile, less to settle
+# Solid fraction of the settled 2D ballast (measured here ~0.8): the particle
+# density that gives the declared bulk density; masses are rescaled to the exact
+# bulk density once the ballast has settled.
+BALLAST_SOLID_FRACTION_2D = 0.8
+DEPOSITION_FRICTION = 0.1  # ballast friction coefficient while it is deposited (restored afterwards)
+POCKET_CLEARANCE_M = 0.002  # gap left around a sleeper when its pocket is excavated
+SETTLE_DAMPING = 0.3  # local damping while preparing the bed: lower lets the pile collapse and settle sooner (0.7 crept for seconds)
 
 RESOLUTIONS = {
     "smoke": {"n_sleepers": 3, "ballast_disks": 3, "asphalt_radius_m": 0.014, "subgrade_radius_m": 0.03,
@@ -100,52 +107,41 @@ def sleeper_outline(x_centre, y_bottom):
 
 
 def levels(res, asphalt_thickness_m):
-    """Heights (m) of the layer interfaces as placed (loose), from the bottom wall at y = 0."""
+    """Design heights (m) of the layer interfaces, from the bottom wall at y = 0."""
     subgrade_top = res["subgrade_depth_m"]
     asphalt_top = subgrade_top + asphalt_thickness_m
-    sleeper_bottom = asphalt_top + BALLAST_THICKNESS_M * (1 + BALLAST_COMPACTION_ALLOWANCE)
+    sleeper_bottom = asphalt_top + BALLAST_THICKNESS_M
     return {"subgrade_top": subgrade_top, "asphalt_top": asphalt_top, "sleeper_bottom": sleeper_bottom,
             "ballast_top": sleeper_bottom + BURIED_DEPTH_M}
 
 
 def layout(resolution, asphalt_thickness_m, rng, n_shapes=5):
-    """The bed's initial geometry (numpy only): disks of every layer and the sleepers.
+    """The bed's initial geometry (numpy only): disks of every layer; the sleepers come after settling.
 
     Returns
     -------
     dict
-        ``length_m``, ``levels``, ``sleepers`` (list of (x_centre, disks)),
-        ``ballast`` (list of clump disk arrays), ``ballast_missed``,
-        ``asphalt`` and ``subgrade`` (disk arrays).
+        ``length_m``, ``levels`` (design, on the lattices' actual tops),
+        ``ballast`` (list of clump disk arrays, placed loose up to ``fill_top_m``),
+        ``ballast_missed``, ``asphalt`` and ``subgrade`` (disk arrays).
     """
     res = RESOLUTIONS[resolution]
-    n = res["n_sleepers"]
-    length = n * SLEEPER_SPACING_M
-    lv = levels(res, asphalt_thickness_m)
-    sleepers = []
-    for i in range(n):
-        xc = (i + 0.5) * SLEEPER_SPACING_M
-        sleepers.append((xc, packing.polygon_fill(sleeper_outline(xc, lv["sleeper_bottom"]), res["sleeper_disk_radius_m"])))
+    length = res["n_sleepers"] * SLEEPER_SPACING_M
     templates, areas = shapes.template_set(n_shapes, rng, n_disks=res["ballast_disks"])
-    fill_top = lv["ballast_top"] + BALLAST_OVERFILL * (lv["ballast_top"] - lv["asphalt_top"])
-    region_area = length * (fill_top - lv["asphalt_top"])
-    sleeper_area = n * 0.5 * (SLEEPER_BOTTOM_WIDTH_M + SLEEPER_TOP_WIDTH_M) * BURIED_DEPTH_M
-    # 2D random sequential addition jams near 55 % solid; aim a little lower so it completes.
-    target = 0.5 * (region_area - sleeper_area)
-    sizes = gradation.sample_sizes(gradation.BALLAST_SIEVES_MM, gradation.BALLAST_PASSING_PCT, BALLAST_MIN_MM,
-                                   gradation.BALLAST_SIEVES_MM[-1], target / 1e-6, float(np.mean(areas)), rng) * 1e-3
     # Stack the layers on the lattices' actual tops, so no gap opens between them.
-    subgrade = packing.lattice_fill((0.0, 0.0), (length, lv["subgrade_top"]), res["subgrade_radius_m"], rng)
+    subgrade = packing.lattice_fill((0.0, 0.0), (length, res["subgrade_depth_m"]), res["subgrade_radius_m"], rng)
     sub_top = float(np.max(subgrade[:, 1] + subgrade[:, 2]))
     asphalt = packing.lattice_fill((0.0, sub_top), (length, sub_top + asphalt_thickness_m), res["asphalt_radius_m"], rng)
     asphalt_top = float(np.max(asphalt[:, 1] + asphalt[:, 2]))
-    shift = asphalt_top - lv["asphalt_top"]
-    lv = {k: (v + shift if k != "subgrade_top" else sub_top) for k, v in lv.items()}
-    sleepers = [(xc + 0.0, d + np.array([0.0, shift, 0.0])) for xc, d in sleepers]
-    fill_top = lv["ballast_top"] + BALLAST_OVERFILL * (lv["ballast_top"] - lv["asphalt_top"])
-    ballast, _, missed = packing.place_clumps((0.0, lv["asphalt_top"]), (length, fill_top), sizes, templates,
-                                              rng, obstacles=[d for _, d in sleepers])
-    return {"length_m": length, "levels": lv, "sleepers": sleepers, "ballast": ballast, "ballast_missed": missed,
+    lv = levels(dict(res, subgrade_depth_m=sub_top), asphalt_top - sub_top)
+    # Enough solid to fill the ballast up to the crib level when settled, plus a margin that is trimmed off.
+    target = (1 + BALLAST_OVERFILL) * BALLAST_SOLID_FRACTION_2D * length * (BALLAST_THICKNESS_M + BURIED_DEPTH_M)
+    sizes = gradation.sample_sizes(gradation.BALLAST_SIEVES_MM, gradation.BALLAST_PASSING_PCT, BALLAST_MIN_MM,
+                                   gradation.BALLAST_SIEVES_MM[-1], target / 1e-6, float(np.mean(areas)), rng) * 1e-3
+    ballast = packing.drop_clumps((0.0, length), asphalt_top, sizes, templates, rng, tries=DROP_TRIES)
+    missed = len(sizes) - len(ballast)
+    fill_top = max(float(np.max(d[:, 1] + d[:, 2])) for d in ballast)
+    return {"length_m": length, "levels": lv, "fill_top_m": fill_top, "ballast": ballast, "ballast_missed": missed,
             "asphalt": asphalt, "subgrade": subgrade}
 
 
@@ -153,7 +149,7 @@ def cache_key(p, bed_cal, asphalt_cal):
     """Hash of everything that shapes the settled bed."""
     keys = ("resolution", "asphalt_thickness_m", "seed", "settle_unbalanced", "settle_velocity_m_s")
     blob = json.dumps({"p": {k: p[k] for k in keys}, "bed": bed_cal, "asphalt": asphalt_cal,
-                       "version": 6}, sort_keys=True, default=float)
+                       "version": 12}, sort_keys=True, default=float)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 
@@ -219,8 +215,7 @@ def build(p, bed_cal, asphalt_cal, rng, cache_dir):
         O.load(cached)
         with open(meta_path) as stream:
             info = json.load(stream)
-        info["from_cache"] = True
-        _attach_engines(p, bed_cal, info)
+        info["from_cache"] = True  # the saved scene carries its engines
         return info
     info = _build_fresh(p, bed_cal, asphalt_cal, rng)
     _settle(p, info)
@@ -257,41 +252,26 @@ def _build_fresh(p, bed_cal, asphalt_cal, rng):
         "end_wall": _layer_material(bed_cal["wall_modulus_Pa"], t, ballast_r, 0.0, 0.5, "end_wall"),
         "bottom_wall": _layer_material(bed_cal["wall_modulus_Pa"], t, ballast_r, 0.5, 0.5, "bottom_wall"),
     }
-    ids = {}
+    ids = {"sleepers": []}
     ids["subgrade"] = O.bodies.append([utils.sphere((x, y, 0), r, material=mats["subgrade"]) for x, y, r in geo["subgrade"]])
     ids["asphalt"] = O.bodies.append([utils.sphere((x, y, 0), r, material=mats["asphalt"]) for x, y, r in geo["asphalt"]])
-    ids["ballast"], ballast_members = [], []
+    ids["ballast"] = []
     for disks in geo["ballast"]:
-        cid, members = O.bodies.appendClumped([utils.sphere((x, y, 0), r, material=mats["ballast"]) for x, y, r in disks],
-                                              discretization=8)
+        cid, _ = O.bodies.appendClumped([utils.sphere((x, y, 0), r, material=mats["ballast"]) for x, y, r in disks],
+                                        discretization=8)
         ids["ballast"].append(cid)
-        ballast_members += members
-    ids["sleepers"], sleeper_members = [], []
-    for xc, disks in geo["sleepers"]:
-        cid, members = O.bodies.appendClumped([utils.sphere((x, y, 0), r, material=mats["sleeper"]) for x, y, r in disks],
-                                              discretization=0)
-        ids["sleepers"].append(cid)
-        sleeper_members += members
-    for i in ids["subgrade"] + ids["asphalt"] + ids["ballast"] + ids["sleepers"]:
+    for i in ids["subgrade"] + ids["asphalt"] + ids["ballast"]:
         O.bodies[i].state.blockedDOFs = "zXY"
 
     # Layer masses: bulk density x area x t (the slice the plane model represents).
-    sleeper_area = 0.5 * (SLEEPER_BOTTOM_WIDTH_M + SLEEPER_TOP_WIDTH_M) * SLEEPER_HEIGHT_M
-    fill_top = lv["ballast_top"] + BALLAST_OVERFILL * (lv["ballast_top"] - lv["asphalt_top"])
-    ballast_area = length * (fill_top - lv["asphalt_top"]) - len(ids["sleepers"]) * sleeper_area * (
-        BURIED_DEPTH_M / SLEEPER_HEIGHT_M)
     _set_mass([O.bodies[i] for i in ids["subgrade"]], bed_cal["subgrade_bulk_density_kg_m3"] * length * lv["subgrade_top"] * t)
     _set_mass([O.bodies[i] for i in ids["asphalt"]],
-              bed_cal["asphalt_bulk_density_kg_m3"] * length * p["asphalt_thickness_m"] * t)
-    _set_mass([O.bodies[i] for i in ids["ballast"]], bed_cal["ballast_bulk_density_kg_m3"] * ballast_area * t)
-    for cid in ids["sleepers"]:
-        sleeper = O.bodies[cid]
-        sleeper.state.mass = bed_cal["sleeper_mass_per_length_kg_m"] * t
-        # rectangle approximation of the section's polar moment, isotropic so the clump's frame does not matter
-        inertia = sleeper.state.mass * (SLEEPER_BOTTOM_WIDTH_M ** 2 + SLEEPER_HEIGHT_M ** 2) / 12.0
-        sleeper.state.inertia = (inertia, inertia, inertia)
+              bed_cal["asphalt_bulk_density_kg_m3"] * length * (lv["asphalt_top"] - lv["subgrade_top"]) * t)
+    ballast_solid = packing.solid_area(geo["ballast"])
+    _set_mass([O.bodies[i] for i in ids["ballast"]],
+              bed_cal["ballast_bulk_density_kg_m3"] / BALLAST_SOLID_FRACTION_2D * ballast_solid * t)
 
-    wall_half = 0.5 * max(length, lv["ballast_top"]) + 0.5
+    wall_half = 0.5 * max(length, geo["fill_top_m"]) + 0.5
     r_wall = 0.05
     ids["walls"] = O.bodies.append([
         utils.box((length / 2, -r_wall, 0), (length / 2 + 2 * r_wall, r_wall, 5 * t), fixed=True,
@@ -301,15 +281,15 @@ def _build_fresh(p, bed_cal, asphalt_cal, rng):
     ])
 
     info = {
-        "ids": ids, "length_m": length, "levels": lv, "thickness_m": t,
-        "sleeper_x_m": [xc for xc, _ in geo["sleepers"]], "middle_sleeper": ids["sleepers"][len(ids["sleepers"]) // 2],
-        "n_ballast": len(ids["ballast"]), "n_ballast_disks": len(ballast_members), "n_asphalt": len(ids["asphalt"]),
-        "n_subgrade": len(ids["subgrade"]), "n_sleepers": len(ids["sleepers"]), "ballast_missed": geo["ballast_missed"],
+        "ids": ids, "length_m": length, "levels": lv, "thickness_m": t, "materials": mats,
+        "sleeper_x_m": [(i + 0.5) * SLEEPER_SPACING_M for i in range(res["n_sleepers"])],
+        "n_ballast": len(ids["ballast"]), "n_asphalt": len(ids["asphalt"]),
+        "n_subgrade": len(ids["subgrade"]), "n_sleepers": res["n_sleepers"], "ballast_missed": geo["ballast_missed"],
         "layer_modulus_Pa": {k: bed_cal[f"{k}_modulus_Pa"] for k in ("ballast", "asphalt", "subgrade")},
         "bed_cal": bed_cal,
         "asphalt_young_Pa": asphalt_young,
     }
-    _attach_engines(p, bed_cal, info, bonding=True)
+    _attach_engines(p, bed_cal, info)
     normal, shear = asphalt_bond_strengths(asphalt_cal, asphalt_young)
     asphalt_set = set(ids["asphalt"])
 
@@ -320,7 +300,32 @@ def _build_fresh(p, bed_cal, asphalt_cal, rng):
         1.2, bond_type, {"asphalt": (normal, shear, True)}, asphalt_cal["bond_ductility"], asphalt_cal["alpha_kr"],
         strength_cv=asphalt_cal.get("bond_strength_cv", 0.0), rng=rng).get("asphalt", 0)
     info["asphalt_bond_strength_Pa"] = [normal, shear]
+    info["initial_dt_s"] = _start_timestep(p["dt_safety"])
     return info
+
+
+def _start_timestep(dt_safety, contacts_per_sphere=6):
+    """Set a safe dt before settling and hand it to the GlobalStiffnessTimeStepper.
+
+    The stepper skips contacts without force (all stress-free bonds and a loose
+    bed before it touches down) and raises dt by at most 5 % per update, so left
+    alone it keeps the tiny dt of the bonding steps. Here every sphere is given
+    ``contacts_per_sphere`` contacts of stiffness kn = E R (YADE's formula for
+    equal spheres): a conservative stiffness before the contacts exist; the
+    stepper then refines dt from the real contacts.
+    """
+    worst = math.inf
+    for b in O.bodies:
+        if not b.dynamic or b.isClumpMember:
+            continue
+        members = list(b.shape.members.keys()) if b.isClump else [b.id]
+        stiffness = sum(contacts_per_sphere * O.bodies[m].material.young * O.bodies[m].shape.radius for m in members)
+        worst = min(worst, b.state.mass / stiffness)
+    dt = math.sqrt(2.0) * dt_safety * math.sqrt(worst)
+    O.dt = dt
+    stepper = next(e for e in O.engines if getattr(e, "label", "") == "timestepper")
+    stepper.previousDt = dt
+    return dt
 
 
 def _band_ids(info, layer, band):
@@ -336,8 +341,16 @@ def _band_ids(info, layer, band):
     return out
 
 
-def _attach_engines(p, bed_cal, info, bonding=False):
-    """Engines of the bed: contacts, absorbing bands, timestep, integrator with gravity."""
+def _attach_engines(p, bed_cal, info):
+    """Engines of the bed, built once per fresh bed: contacts, absorbing bands, timestep, integrator.
+
+    The absorbing bands are created switched off (``dead``): they are there for
+    waves in the dynamic tests, and a dashpot against absolute velocity only
+    slows the settling under gravity (with them on, the bed never settles).
+    :func:`set_absorbing` switches them on. The engine list is never rebuilt
+    afterwards: a new collider and timestepper on a settled scene lost the bed
+    through the bottom wall; body lists are edited in place instead.
+    """
     loop, law = bonds.interaction_loop()
     engines = [ForceResetter(),
                InsertionSortCollider([Bo1_Sphere_Aabb(label="bo_sphere"), Bo1_Box_Aabb()], label="collider"),
@@ -354,7 +367,7 @@ def _attach_engines(p, bed_cal, info, bonding=False):
         nu = bed_cal["boundary_damping"] * rho * vp * t / (3 * math.pi)
         ids = _band_ids(info, layer, band)
         if ids and nu > 0:
-            engines.append(LinearDragEngine(ids=ids, nu=nu, label=f"absorbing_{layer}"))
+            engines.append(LinearDragEngine(ids=ids, nu=nu, dead=True, label=f"absorbing_{layer}"))
             drags[layer] = {"bodies": len(ids), "nu_Pa_s": nu, "vp_m_s": vp}
     info["absorbing"] = drags
     engines += [
@@ -365,24 +378,100 @@ def _attach_engines(p, bed_cal, info, bonding=False):
     O.engines = engines
 
 
-def _trim_ballast(p, info):
-    """Remove the ballast above the design crib level; rebuild the engines' body lists."""
-    top = info["levels"]["ballast_top"]
-    keep, removed = [], 0
+def _absorbing_engines():
+    return [e for e in O.engines if getattr(e, "label", "").startswith("absorbing_")]
+
+
+def set_absorbing(on):
+    """Switch the absorbing bands on (dynamic tests) or off (settling, quasi-static tests)."""
+    for engine in _absorbing_engines():
+        engine.dead = not on
+
+
+def integrator():
+    """The bed's NewtonIntegrator."""
+    return next(e for e in O.engines if getattr(e, "label", "") == "newton")
+
+
+def _erase_ballast(info, doomed):
+    """Erase ballast clumps (and their members); drop them from the absorbing bands."""
+    doomed = set(doomed)
+    for cid in doomed:
+        O.bodies.erase(cid, True)
+    info["ids"]["ballast"] = [c for c in info["ids"]["ballast"] if c not in doomed]
+    info["n_ballast"] = len(info["ids"]["ballast"])
+    for engine in _absorbing_engines():
+        engine.ids = [i for i in engine.ids if O.bodies[i] is not None]
+        info["absorbing"][engine.label[len("absorbing_"):]]["bodies"] = len(engine.ids)
+    return len(doomed)
+
+
+def _member_disks(cid):
+    return np.array([(O.bodies[m].state.pos[0], O.bodies[m].state.pos[1], O.bodies[m].shape.radius)
+                     for m in O.bodies[cid].shape.members])
+
+
+def _ballast_surface(info, bin_m=0.1):
+    """Lowest of the ballast's highest points over bins of ``bin_m`` along the track (m)."""
+    tops = {}
     for cid in info["ids"]["ballast"]:
-        if O.bodies[cid].state.pos[1] > top:
-            O.bodies.erase(cid, True)
-            removed += 1
-        else:
-            keep.append(cid)
-    info["ids"]["ballast"] = keep
-    info["n_ballast"] = len(keep)
-    info["n_ballast_disks"] = sum(len(O.bodies[c].shape.members) for c in keep)
-    info["ballast_mass_kg"] = sum(O.bodies[c].state.mass for c in keep)
-    dt = O.dt
-    _attach_engines(p, info["bed_cal"], info)  # the absorbing bands listed erased bodies
-    O.dt = dt
-    return removed
+        for x, y, r in _member_disks(cid):
+            k = int(x // bin_m)
+            tops[k] = max(tops.get(k, -math.inf), y + r)
+    return min(tops.values())
+
+
+def _excavate_and_seat_sleepers(p, info):
+    """Profile the crib level, excavate a pocket per sleeper and set the sleepers in.
+
+    The crib is trimmed to the design level (0.30 m of ballast under the sleeper
+    plus the 0.185 m buried depth above the settled asphalt layer); the clumps
+    that reach into a sleeper's section are removed and the sleeper (a rigid clump
+    of disks filling the type III section) is set in the pocket, bottom at the
+    design level. Then the ballast masses are rescaled to the declared bulk
+    density over the ballast's actual area.
+    """
+    lv = info["levels"]
+    asphalt_top = max(O.bodies[i].state.pos[1] + O.bodies[i].shape.radius for i in info["ids"]["asphalt"])
+    sleeper_bottom = asphalt_top + BALLAST_THICKNESS_M
+    crib = sleeper_bottom + BURIED_DEPTH_M
+    surface = _ballast_surface(info)
+    if surface < crib:
+        raise RuntimeError(f"the settled ballast reaches only {surface:.3f} m, below the crib level {crib:.3f} m: "
+                           f"raise BALLAST_OVERFILL")
+    lv.update(asphalt_top=asphalt_top, sleeper_bottom=sleeper_bottom, ballast_top=crib, ballast_surface_settled=surface)
+    outlines = [sleeper_outline(xc, sleeper_bottom) for xc in info["sleeper_x_m"]]
+    above, pocket = [], []
+    for cid in info["ids"]["ballast"]:
+        disks = _member_disks(cid)
+        if O.bodies[cid].state.pos[1] > crib:
+            above.append(cid)
+        elif any(packing.overlaps_polygon(disks, o, POCKET_CLEARANCE_M).any() for o in outlines):
+            pocket.append(cid)
+    info["ballast_trimmed"] = _erase_ballast(info, above)
+    info["ballast_excavated"] = _erase_ballast(info, pocket)
+
+    bed_cal, t, res = info["bed_cal"], info["thickness_m"], RESOLUTIONS[p["resolution"]]
+    sleeper_area = 0.5 * (SLEEPER_BOTTOM_WIDTH_M + SLEEPER_TOP_WIDTH_M) * SLEEPER_HEIGHT_M
+    buried_area = sleeper_area * BURIED_DEPTH_M / SLEEPER_HEIGHT_M  # near enough for a slightly tapered section
+    ballast_area = info["length_m"] * (crib - asphalt_top) - len(outlines) * buried_area
+    ballast = [O.bodies[c] for c in info["ids"]["ballast"]]
+    _set_mass(ballast, bed_cal["ballast_bulk_density_kg_m3"] * ballast_area * t)
+    info["ballast_mass_kg"] = sum(b.state.mass for b in ballast)
+    info["n_ballast_disks"] = sum(len(b.shape.members) for b in ballast)
+
+    for xc, outline in zip(info["sleeper_x_m"], outlines):
+        disks = packing.polygon_fill(outline, res["sleeper_disk_radius_m"])
+        cid, _ = O.bodies.appendClumped([utils.sphere((x, y, 0), r, material=info["materials"]["sleeper"])
+                                         for x, y, r in disks], discretization=0)
+        sleeper = O.bodies[cid]
+        sleeper.state.blockedDOFs = "zXY"
+        sleeper.state.mass = bed_cal["sleeper_mass_per_length_kg_m"] * t
+        # rectangle approximation of the section's polar moment, isotropic so the clump's frame does not matter
+        inertia = sleeper.state.mass * (SLEEPER_BOTTOM_WIDTH_M ** 2 + SLEEPER_HEIGHT_M ** 2) / 12.0
+        sleeper.state.inertia = (inertia, inertia, inertia)
+        info["ids"]["sleepers"].append(cid)
+    info["middle_sleeper"] = info["ids"]["sleepers"][len(outlines) // 2]
 
 
 def _fastest(info, n=3):
@@ -393,68 +482,70 @@ def _fastest(info, n=3):
                      f"{b.state.vel.norm():.3g} m/s" for b in bodies)
 
 
-def _settle(p, info):
-    """Settle under gravity to static equilibrium (unbalanced-force criterion).
+def _refresh_friction():
+    """Give every existing contact the friction of its materials (Ip2's rule: the smaller angle)."""
+    for inter in O.interactions:
+        if inter.isReal and hasattr(inter.phys, "tangensOfFrictionAngle"):
+            m1, m2 = O.bodies[inter.id1].material, O.bodies[inter.id2].material
+            inter.phys.tangensOfFrictionAngle = math.tan(min(m1.frictionAngle, m2.frictionAngle))
 
-    1. The sleepers are held while the ballast, asphalt and subgrade settle
-       around and under them (the loose ballast compacts by about a fifth).
-    2. The ballast above the buried depth is trimmed, the sleepers released: they
-       drop onto the compacted ballast and the bed settles under their weight.
-    3. The crib is trimmed again to the sleepers' new buried depth and the bed
-       settles once more.
+
+def _settle(p, info):
+    """Settle under gravity to static equilibrium (unbalanced-force or kinetic-energy criterion).
+
+    1. The ballast, deposited loose without the sleepers, settles on the asphalt
+       layer and subgrade (it compacts by about a fifth).
+    2. The crib is profiled, a pocket excavated per sleeper and the sleepers set
+       in (see :func:`_excavate_and_seat_sleepers`).
+    3. The bed settles again under the sleepers' weight.
+    Holding the sleepers in place while loose ballast compacted round them (an
+    earlier design) never came to rest: the crib kept arching and collapsing.
     """
     start = O.iter
-    sleepers = [O.bodies[i] for i in info["ids"]["sleepers"]]
     progress = runner.Progress("settle")
-    newton = O.engines[-1]
+    newton = integrator()
     damping, newton.damping = newton.damping, SETTLE_DAMPING
 
-    total_mass = sum(b.state.mass for b in O.bodies if b.dynamic and not b.isClumpMember)
-
     def rms_velocity():
-        return math.sqrt(2 * utils.kineticEnergy() / total_mass)
+        moving = [b for b in O.bodies if b.dynamic and not b.isClumpMember]
+        mass = sum(b.state.mass for b in moving)
+        return math.sqrt(2 * utils.kineticEnergy() / mass)
+
+    def settled():
+        # Everything starts at rest, so a small velocity alone is no criterion: it
+        # must come with near-balanced forces (a few rattlers may keep the ratio
+        # above the strict tolerance long after the bed is still).
+        ratio = utils.unbalancedForce()
+        return ratio < p["settle_unbalanced"] or (ratio < 10 * p["settle_unbalanced"]
+                                                  and rms_velocity() < p["settle_velocity_m_s"])
 
     def settle(stage):
-        # Settled: forces balance (unbalanced-force ratio) or motion has died out
-        # (kinetic-energy criterion, as an rms velocity); a few rattlers can keep
-        # the force ratio up long after the bed is still.
         O.run(500, True)
-        while utils.unbalancedForce() > p["settle_unbalanced"] and rms_velocity() > p["settle_velocity_m_s"]:
+        while not settled():
             if O.iter - start > p["settle_max_steps"]:
                 raise RuntimeError(f"bed did not settle within {p['settle_max_steps']} steps (unbalanced force "
                                    f"{utils.unbalancedForce():.3g}, rms velocity {rms_velocity():.3g} m/s, stage: {stage}; "
                                    f"fastest: {_fastest(info)})")
             O.run(1000, True)
             ratio = utils.unbalancedForce()
-            progress.update(f"{stage}: unbalanced force {ratio:.3g}, rms velocity {rms_velocity():.2g} m/s",
-                            min(1.0, p["settle_unbalanced"] / max(ratio, 1e-12)))
+            progress.update(f"{stage}: unbalanced force {ratio:.3g}, rms velocity {rms_velocity():.2g} m/s, "
+                            f"t {O.time:.3f} s", min(1.0, p["settle_unbalanced"] / max(ratio, 1e-12)))
 
-    for s in sleepers:
-        s.state.blockedDOFs = "xyzXYZ"
-        # a blocked DOF keeps its velocity: zero both, or a held sleeper keeps turning
-        s.state.vel = s.state.vel * 0
-        s.state.angVel = s.state.angVel * 0
-    settle("ballast settling, sleepers held")
-    held_level = float(np.mean([s.state.pos[1] for s in sleepers]))
-
-    def trim_to_sleepers():
-        # the crib is profiled to the sleepers' buried depth, which also clears their tops
-        bottoms = [min(O.bodies[m].state.pos[1] - O.bodies[m].shape.radius for m in s.shape.members) for s in sleepers]
-        info["levels"]["sleeper_bottom"] = float(np.mean(bottoms))
-        info["levels"]["ballast_top"] = info["levels"]["sleeper_bottom"] + BURIED_DEPTH_M
-        return _trim_ballast(p, info)
-
-    info["ballast_trimmed"] = trim_to_sleepers()
-    newton = O.engines[-1]
-    newton.damping = SETTLE_DAMPING
-    for s in sleepers:
-        s.state.blockedDOFs = "zXY"  # released: they drop the few cm the ballast settled by
-    settle("sleepers released")
-    info["sleeper_drop_after_release_m"] = held_level - float(np.mean([s.state.pos[1] for s in sleepers]))
-    info["ballast_trimmed"] += trim_to_sleepers()
-    newton = O.engines[-1]
-    newton.damping = SETTLE_DAMPING
-    settle("crib profiled")
+    # Deposit with little friction, as vibratory compaction does: the loose
+    # ballast packs densely in a fraction of the time; the friction is restored
+    # before the sleepers are set in.
+    ballast_mat = O.materials[info["materials"]["ballast"]]
+    friction = ballast_mat.frictionAngle
+    ballast_mat.frictionAngle = math.atan(DEPOSITION_FRICTION)
+    settle("ballast deposition")
+    ballast_mat.frictionAngle = friction
+    _refresh_friction()
+    info["deposition_steps"] = O.iter - start
+    _excavate_and_seat_sleepers(p, info)
+    placed = float(np.mean([O.bodies[i].state.pos[1] for i in info["ids"]["sleepers"]]))
+    settle("sleepers seated")
+    info["sleeper_drop_after_seating_m"] = placed - float(np.mean([O.bodies[i].state.pos[1]
+                                                                   for i in info["ids"]["sleepers"]]))
     newton.damping = damping
     info["settle_steps"] = O.iter - start
     info["settle_time_s"] = O.time

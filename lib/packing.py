@@ -188,3 +188,78 @@ def polygon_fill(polygon, radius):
                 out.append((x, y, radius))
     return np.array(out).reshape(-1, 3)
 
+
+
+def overlaps_polygon(disks, polygon, clearance=0.0):
+    """Which disks reach into a convex polygon (or come within ``clearance`` of it).
+
+    Conservative near the corners (it tests the distance to each edge's line),
+    which is what excavating a pocket needs: no kept disk may overlap.
+
+    Returns
+    -------
+    ndarray of bool, one per disk
+    """
+    disks = np.asarray(disks, float).reshape(-1, 3)
+    poly = np.asarray(polygon, float)
+    edges = np.roll(poly, -1, axis=0) - poly
+    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    # signed distance of each centre to each edge line (n_disks, n_edges), positive outside
+    dist = np.einsum("dij,ij->di", disks[:, None, :2] - poly[None, :, :], normals)
+    return dist.max(axis=1) < disks[:, 2] + clearance
+
+
+def drop_clumps(x_range, floor_y, sizes, templates, rng, tries=6):
+    """Deposit clumps by dropping them one at a time onto the pile (numpy only).
+
+    Each clump (random template, random in-plane orientation) is dropped
+    vertically at ``tries`` random positions along the track and kept where it
+    comes to rest lowest: at first touch with the pile or the floor (no
+    rolling). This builds a pile near 65-70 % solid in 2D, denser than random
+    sequential addition (~50 %), so that much less has to compact under gravity.
+    Sizes are dropped in random order, so the pile is not sorted by size.
+
+    Parameters
+    ----------
+    x_range : (float, float)
+        Walls (m) the clumps must stay between.
+    floor_y : float
+        Height (m) of the surface dropped onto.
+    sizes : sequence of float
+        Sieve sizes (m) of the clumps.
+    templates : list of ndarray
+        Normalised outlines (see :mod:`lib.shapes`).
+    rng : numpy.random.Generator
+    tries : int
+        Drop positions tried per clump (the lowest landing wins).
+
+    Returns
+    -------
+    list of ndarray
+        Disks (x, y, r) of each clump, in metres.
+    """
+    x_lo, x_hi = map(float, x_range)
+    px, py, pr = np.empty(0), np.empty(0), np.empty(0)
+    placed = []
+    for size in rng.permutation(np.asarray(sizes, float)):
+        shape = shapes.place(templates[int(rng.integers(len(templates)))], size, rng.uniform(0, 2 * np.pi), (0.0, 0.0))
+        dx, dy, r = shape[:, 0], shape[:, 1], shape[:, 2]
+        x_min, x_max = np.max(x_lo + r - dx), np.min(x_hi - r - dx)
+        if x_min > x_max:
+            continue  # wider than the box
+        best = None
+        for x0 in rng.uniform(x_min, x_max, tries):
+            # resting height of the clump's origin: the highest first touch of any member
+            rest = np.max(floor_y + r - dy)
+            near = np.abs(px[:, None] - (x0 + dx)[None, :]) < (pr[:, None] + r[None, :])
+            if near.any():
+                j, i = np.nonzero(near)
+                gap = (pr[j] + r[i]) ** 2 - (px[j] - (x0 + dx[i])) ** 2
+                rest = max(rest, float(np.max(py[j] + np.sqrt(gap) - dy[i])))
+            if best is None or rest < best[1]:
+                best = (x0, rest)
+        disks = np.column_stack([best[0] + dx, best[1] + dy, r])
+        placed.append(disks)
+        px, py, pr = np.concatenate([px, disks[:, 0]]), np.concatenate([py, disks[:, 1]]), np.concatenate([pr, disks[:, 2]])
+    return placed
