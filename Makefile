@@ -11,12 +11,16 @@ JOBS ?= 2
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest
 RESULTS := results
 
-.PHONY: help deps test study specimen calibrate-specimen bench lab-curve loads clean
+.PHONY: help deps test study specimen resistance thickness speed bed calibrate-specimen bench lab-curve loads clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
 	@echo "make test                the test suite (smoke resolution)"
 	@echo "make specimen            uniaxial compression of the asphalt specimen (default resolution)"
+	@echo "make resistance          longitudinal ballast resistance of a sleeper (default resolution)"
+	@echo "make thickness           Eq. 2 sleeper load on 8/16/24 cm asphalt beds (Table 4, Figures 12-14)"
+	@echo "make speed               80/120/160 km/h sleeper loads on the 16 cm bed (Figure 16)"
+	@echo "make bed                 build, settle and draw the 16 cm bed (Figure 9)"
 	@echo "make calibrate-specimen  recalibrate the specimen bond parameters against the lab curve"
 	@echo "make bench               speed figures (printed, and written to results/bench.json)"
 	@echo "make lab-curve           rebuild the reference curves from the paper's published fits"
@@ -36,7 +40,8 @@ deps:
 test: deps
 	$(PY) -m pytest -q tests
 
-study: deps specimen
+# resistance first: it settles the 16 cm bed that thickness and speed then load from the cache.
+study: deps specimen resistance thickness speed
 	@echo "study done: see $(RESULTS)/"
 
 # Four packings (seeds) at default resolution as parallel single-thread jobs; the
@@ -48,6 +53,30 @@ specimen: deps
 	    --results $(RESULTS) --jobs $(JOBS) resolution="'default'"
 	$(PY) -m analysis aggregate $(RESULTS)/specimen --runs seed1 seed2 seed3 seed4 --keys $(SPECIMEN_KEYS) \
 	    --out $(RESULTS)/specimen/summary.json
+
+RESISTANCE_KEYS := Q0_kN B Z C N r2_fit r2_vs_measured rmse_vs_measured_kN peak_resistance_kN resistance_at_2mm_kN \
+	n_ballast n_asphalt n_subgrade wall_time_s particle_steps_per_s
+resistance: deps
+	$(PY) -m lib.sweep yade_scripts/resistance.table yade_scripts/resistance.py --experiment resistance \
+	    --results $(RESULTS) --jobs $(JOBS) resolution="'default'"
+	$(PY) -m analysis aggregate $(RESULTS)/resistance --runs seed1 --keys $(RESISTANCE_KEYS) \
+	    --out $(RESULTS)/resistance/summary.json
+
+# The sweeps run as parallel single-thread yade jobs; a failed row fails the target.
+thickness: deps
+	$(PY) -m lib.sweep yade_scripts/thickness.table yade_scripts/track.py --experiment thickness \
+	    --results $(RESULTS) --jobs $(JOBS) resolution="'default'" experiment="'thickness'"
+	$(PY) -m analysis summarize-thickness $(RESULTS)/thickness --runs t8cm t16cm t24cm \
+	    --out $(RESULTS)/thickness/summary.json
+
+speed: deps
+	$(PY) -m lib.sweep yade_scripts/speed.table yade_scripts/track.py --experiment speed \
+	    --results $(RESULTS) --jobs $(JOBS) resolution="'default'" experiment="'speed'"
+	$(PY) -m analysis summarize-speed $(RESULTS)/speed --runs v80kmh v120kmh v160kmh \
+	    --out $(RESULTS)/speed/summary.json
+
+bed: deps
+	$(YADE) yade_scripts/bed.py resolution=default run_name=default-t16cm
 
 calibrate-specimen: deps
 	$(PY) -m calibration.specimen.calibrate

@@ -18,6 +18,7 @@ COMMAND_MODULES = (
     "analysis.track",
     "analysis.residual",
     "analysis.summary",
+    "analysis.sweeps",
 )
 
 

@@ -99,3 +99,51 @@ def spectrum_figure(freqs, amps_g, peak, path, title="acceleration spectrum"):
     ax.set_ylim(bottom=0)
     ax.legend(fontsize=8)
     _save(fig, path)
+
+
+def track_figure(series, layers, path, title="track dynamics"):
+    """Load, velocity, displacement and stress of each monitored layer against time (Figures 12-14)."""
+    fig, axes = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
+    t = series["time_s"]
+    axes[0].plot(t, series["load_kN"], color="k")
+    axes[0].set_ylabel("load (kN, up +)")
+    for layer in layers:
+        axes[1].plot(t, series[f"{layer}_velocity_m_s"], label=layer)
+        axes[2].plot(t, series[f"{layer}_displacement_mm"], label=layer)
+        axes[3].plot(t, series[f"{layer}_stress_MPa"], label=layer)
+    axes[1].set_ylabel("vertical velocity (m/s)")
+    axes[2].set_ylabel("vertical displacement (mm)")
+    axes[3].set_ylabel("vertical stress (MPa, compr. +)")
+    axes[3].set_xlabel("time (s)")
+    axes[1].legend(fontsize=8)
+    axes[0].set_title(title)
+    _save(fig, path)
+
+
+def thickness_figure(series_by_cm, layers, path, title="asphalt layer thickness (Figures 12-14)"):
+    """Velocity, displacement and stress by layer for each asphalt thickness (cm)."""
+    fig, axes = plt.subplots(3, len(layers), figsize=(4 * len(layers), 9), sharex=True)
+    for cm, series in sorted(series_by_cm.items()):
+        for j, layer in enumerate(layers):
+            for i, (quantity, label) in enumerate((("velocity_m_s", "velocity (m/s)"),
+                                                   ("displacement_mm", "displacement (mm)"),
+                                                   ("stress_MPa", "stress (MPa, compr. +)"))):
+                axes[i, j].plot(series["time_s"], series[f"{layer}_{quantity}"], label=f"{cm:g} cm")
+                axes[i, j].set_ylabel(f"{layer} {label}")
+    for j in range(len(layers)):
+        axes[-1, j].set_xlabel("time (s)")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title)
+    _save(fig, path)
+
+
+def speed_spectra_figure(spectra_by_kmh, path, title="ballast acceleration spectrum (Figure 16)"):
+    """Amplitude spectra (g) of the ballast acceleration for each speed (km/h)."""
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for kmh, (freqs, amps) in sorted(spectra_by_kmh.items()):
+        ax.plot(freqs, amps, label=f"{kmh:g} km/h", lw=0.8)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("amplitude (g)")
+    ax.set_title(title)
+    ax.legend()
+    _save(fig, path)

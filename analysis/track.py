@@ -395,6 +395,60 @@ def spectral_peak(freqs, amps, fmin_hz=None, fmax_hz=None):
     return {"peak_frequency_hz": float(freq), "peak_amplitude_g": float(amp), "peak_bin": k}
 
 
+# --------------------------------------------------------------------------- a track run's series
+def layer_summary(series, layers, frequency_hz=None):
+    """Per-layer figures of one track run (Table 4, Figures 12-14).
+
+    Parameters
+    ----------
+    series : pandas.DataFrame
+        ``time_s`` and, per layer, ``<layer>_velocity_m_s``,
+        ``<layer>_displacement_mm`` (from the start, up positive) and
+        ``<layer>_stress_MPa`` (compressive positive).
+    layers : sequence of str
+    frequency_hz : float, optional
+        Load frequency, Hz: the starting guess of the velocity fit (Eq. 2 runs).
+
+    Returns
+    -------
+    dict
+        Per layer: peak_displacement_mm (largest downward displacement, as a
+        positive number), peak_stress_MPa (largest compressive stress, static
+        part included), dynamic_stress_MPa (peak minus the stress at the start),
+        peak_velocity_m_s (max |v|), and the Table 4 fit velocity_amplitude_m_s,
+        velocity_frequency_hz, velocity_r2 (NaN if the fit fails).
+    """
+    t = series["time_s"].to_numpy(float)
+    out = {}
+    for layer in layers:
+        v = series[f"{layer}_velocity_m_s"].to_numpy(float)
+        d = series[f"{layer}_displacement_mm"].to_numpy(float)
+        s = series[f"{layer}_stress_MPa"].to_numpy(float)
+        entry = {"peak_displacement_mm": float(max(0.0, -np.nanmin(d))),
+                 "peak_stress_MPa": float(np.nanmax(s)), "dynamic_stress_MPa": float(np.nanmax(s) - s[0]),
+                 "peak_velocity_m_s": float(np.nanmax(np.abs(v)))}
+        try:
+            fit = fit_velocity(t - t[0], v, frequency_guess=frequency_hz)
+            entry.update(velocity_amplitude_m_s=fit["amplitude_m_s"], velocity_frequency_hz=fit["frequency_hz"],
+                         velocity_r2=fit["r2"])
+        except AnalysisInputError:
+            entry.update(velocity_amplitude_m_s=float("nan"), velocity_frequency_hz=float("nan"),
+                         velocity_r2=float("nan"))
+        out[layer] = entry
+    return out
+
+
+def ballast_spectrum_peak(series, fmin_hz=20.0, fmax_hz=5000.0):
+    """Peak of the ballast acceleration spectrum of a track run (Figure 16): frequency (Hz) and amplitude (g).
+
+    ``fmin_hz`` leaves out the quasi-static sleeper-passing content below it.
+    """
+    freqs, amps = acceleration_spectrum(series["time_s"].to_numpy(float),
+                                        series["ballast_acceleration_m_s2"].to_numpy(float), fmax_hz=fmax_hz)
+    peak = spectral_peak(freqs, amps, fmin_hz=fmin_hz, fmax_hz=fmax_hz)
+    return {"peak_frequency_hz": peak["peak_frequency_hz"], "peak_acceleration_g": peak["peak_amplitude_g"]}
+
+
 # --------------------------------------------------------------------------- command line
 def register_cli(subparsers):
     vel = subparsers.add_parser("fit-velocity", help="fit the Table 4 form A*(-1-sin(2*pi*f*t-pi/2)) "

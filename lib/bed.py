@@ -90,7 +90,9 @@ SETTLE_DAMPING = 0.3  # local damping while preparing the bed: lower lets the pi
 RESOLUTIONS = {
     "smoke": {"n_sleepers": 3, "ballast_disks": 3, "asphalt_radius_m": 0.014, "subgrade_radius_m": 0.03,
               "subgrade_depth_m": 0.3, "sleeper_disk_radius_m": 0.02},
-    "default": {"n_sleepers": 7, "ballast_disks": 4, "asphalt_radius_m": 0.008, "subgrade_radius_m": 0.02,
+    # default: the paper's 7 sleepers and full ballast gradation, coarser asphalt and subgrade,
+    # 3-disk ballast outlines, so that `make study` fits in about half an hour on 2 cores
+    "default": {"n_sleepers": 7, "ballast_disks": 3, "asphalt_radius_m": 0.011, "subgrade_radius_m": 0.025,
                 "subgrade_depth_m": 0.5, "sleeper_disk_radius_m": 0.015},
     # The paper's counts: 8633 ballast (read, as for the specimen, as disks of the
     # ballast clumps), 22425 asphalt particles (16 cm layer), 7177 subgrade balls.
@@ -341,6 +343,18 @@ def _band_ids(info, layer, band):
     return out
 
 
+def lysmer_drag_nu(density_kg_m3, modulus_Pa, thickness_m, damping):
+    """LinearDragEngine viscosity (Pa s) that makes a band sphere a Lysmer-Kuhlemeyer dashpot.
+
+    LinearDragEngine applies F = -6 pi nu R v to a sphere of radius R; the
+    dashpot of a boundary face of height 2R and depth t is F = -rho Vp (2R t) v,
+    with Vp = sqrt(M / rho). So nu = damping * rho Vp t / (3 pi); damping = 1
+    is the full dashpot, the paper's walls use 0.8.
+    """
+    vp = math.sqrt(modulus_Pa / density_kg_m3)
+    return damping * density_kg_m3 * vp * thickness_m / (3 * math.pi)
+
+
 def _attach_engines(p, bed_cal, info):
     """Engines of the bed, built once per fresh bed: contacts, absorbing bands, timestep, integrator.
 
@@ -363,8 +377,7 @@ def _attach_engines(p, bed_cal, info):
     for layer in ("ballast", "asphalt", "subgrade"):
         rho = bed_cal[f"{layer}_bulk_density_kg_m3"]
         vp = math.sqrt(bed_cal[f"{layer}_modulus_Pa"] / rho)
-        # LinearDragEngine: F = -6 pi nu R v; Lysmer: F = -rho Vp (2R t) v, so nu = rho Vp t / (3 pi).
-        nu = bed_cal["boundary_damping"] * rho * vp * t / (3 * math.pi)
+        nu = lysmer_drag_nu(rho, bed_cal[f"{layer}_modulus_Pa"], t, bed_cal["boundary_damping"])
         ids = _band_ids(info, layer, band)
         if ids and nu > 0:
             engines.append(LinearDragEngine(ids=ids, nu=nu, dead=True, label=f"absorbing_{layer}"))

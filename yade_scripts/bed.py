@@ -110,7 +110,8 @@ report = {
     "max_overlap_over_radius": float(overlaps.max()), "mean_overlap_over_radius": float(np.mean(np.clip(overlaps, 0, None))),
     "counts": {k: model[k] for k in ("n_sleepers", "n_ballast", "n_ballast_disks", "n_asphalt", "n_subgrade")},
     "asphalt_bonds": model["asphalt_bonds"], "settle_steps": model.get("settle_steps"),
-"sleeper_drop_after_release_m": model.get("sleeper_drop_after_release_m"),
+    "sleeper_drop_after_seating_m": model.get("sleeper_drop_after_seating_m"),
+    "ballast_excavated": model.get("ballast_excavated"), "deposition_steps": model.get("deposition_steps"),
     "ballast_trimmed": model.get("ballast_trimmed"),
     "unbalanced_force": utils.unbalancedForce(), "wall_time_s": time.time() - start,
 }

@@ -88,7 +88,7 @@ except RuntimeError as exc:
     print(f"resistance: bed preparation failed: {exc}", file=sys.stderr)
     sys.exit(3)
 build_time = time.time() - wall_start
-O.engines[-1].damping = p["local_damping"]
+bed.integrator().damping = p["local_damping"]
 
 sleeper = O.bodies[model["middle_sleeper"]]
 members = list(sleeper.shape.members.keys())

@@ -1,0 +1,124 @@
+"""Monitoring regions of the track model, like PFC's measurement circles (run under yade).
+
+Regions sit under the middle sleeper: the sleeper itself, and one circle in the
+middle of each of the ballast, the asphalt layer and the subgrade. Each region
+keeps the particles whose centres start inside it (a Lagrangian set, so the
+displacement is that of the same material) and is sampled by
+:func:`sample_regions` at the monitoring period, never every step.
+
+Stress in a circle: sigma_ij = sum over contacts whose contact point lies in the
+circle of f_i l_j, over the circle's volume pi r^2 t (t: the slice thickness),
+with f the force on the second particle and l the branch vector from the first
+particle's centre to the second's (clump members: the clump's centre). This is
+the Love-Weber average that PFC's measurement circle computes; compression is
+positive here. For the sleeper the stress reported is the mean contact pressure
+on its base: the vertical force the ballast exerts on it over (bottom width x t).
+"""
+import math
+
+import numpy as np
+from yade import O
+
+from lib import bed
+
+LAYERS = ("sleeper", "ballast", "asphalt", "subgrade")
+
+
+def _owner(body):
+    return O.bodies[body.clumpId] if body.isClumpMember else body
+
+
+def track_regions(model, radius_m):
+    """Regions under the middle sleeper; returns {layer: {centre, radius_m, ids, contact_ids, ...}}.
+
+    A circle's radius is at most 0.45 of its layer's thickness, so that it stays inside the layer.
+    """
+    lv = model["levels"]
+    sleeper = O.bodies[model["middle_sleeper"]]
+    x = sleeper.state.pos[0]
+    spans = {"ballast": (lv["asphalt_top"], lv["sleeper_bottom"]),
+             "asphalt": (lv["subgrade_top"], lv["asphalt_top"]),
+             "subgrade": (0.0, lv["subgrade_top"])}
+    regions = {"sleeper": {"ids": [sleeper.id], "members": list(sleeper.shape.members.keys()),
+                           "y0": sleeper.state.pos[1], "base_width_m": bed.SLEEPER_BOTTOM_WIDTH_M}}
+    for layer, (low, high) in spans.items():
+        r = min(radius_m, 0.45 * (high - low))
+        centre = np.array([x, 0.5 * (low + high)])
+        owners = set(model["ids"][layer])
+        ids = [i for i in owners if np.hypot(*(np.array(O.bodies[i].state.pos)[:2] - centre)) < r]
+        # particles whose contacts may fall in the circle: any member/sphere within reach of it
+        reach = r + 0.1
+        near = [b.id for b in O.bodies if b.shape is not None and not b.isClump
+                and np.hypot(*(np.array(b.state.pos)[:2] - centre)) < reach]
+        mass = np.array([O.bodies[i].state.mass for i in ids])
+        regions[layer] = {"centre": centre, "radius_m": r, "ids": ids, "near": near, "mass": mass,
+                          "y0": np.array([O.bodies[i].state.pos[1] for i in ids])}
+    thickness = model["thickness_m"]
+    for region in regions.values():
+        region["thickness_m"] = thickness
+    return regions
+
+
+def circle_stress_yy(region):
+    """Vertical stress (Pa, compressive positive) in a measurement circle."""
+    cx, cy = region["centre"]
+    r2 = region["radius_m"] ** 2
+    seen, total = set(), 0.0
+    for i in region["near"]:
+        for inter in O.bodies[i].intrs():
+            key = (inter.id1, inter.id2)
+            if key in seen or not inter.isReal:
+                continue
+            seen.add(key)
+            cp = inter.geom.contactPoint
+            if (cp[0] - cx) ** 2 + (cp[1] - cy) ** 2 > r2:
+                continue
+            f = inter.phys.normalForce + inter.phys.shearForce  # on id2
+            branch = _owner(O.bodies[inter.id2]).state.pos - _owner(O.bodies[inter.id1]).state.pos
+            total += f[1] * branch[1]
+    return total / (math.pi * r2 * region["thickness_m"])
+
+
+def sleeper_base_pressure(region):
+    """Mean contact pressure (Pa) on the sleeper base: upward contact force over (bottom width x t)."""
+    members = set(region["members"])
+    force = 0.0
+    for m in region["members"]:
+        for inter in O.bodies[m].intrs():
+            if not inter.isReal or (inter.id1 in members and inter.id2 in members):
+                continue
+            f = inter.phys.normalForce + inter.phys.shearForce  # on id2
+            force += f[1] if inter.id2 == m else -f[1]
+    return force / (region["base_width_m"] * region["thickness_m"])
+
+
+def sample_regions(regions):
+    """One row of monitor values: per layer velocity (m/s), displacement (mm) and stress (MPa)."""
+    row = {}
+    s = regions["sleeper"]
+    sleeper = O.bodies[s["ids"][0]]
+    row["sleeper_velocity_m_s"] = sleeper.state.vel[1]
+    row["sleeper_displacement_mm"] = 1e3 * (sleeper.state.pos[1] - s["y0"])
+    row["sleeper_stress_MPa"] = 1e-6 * sleeper_base_pressure(s)
+    for layer in LAYERS[1:]:
+        region = regions[layer]
+        bodies = [O.bodies[i] for i in region["ids"]]
+        if bodies:
+            vy = np.array([b.state.vel[1] for b in bodies])
+            y = np.array([b.state.pos[1] for b in bodies])
+            row[f"{layer}_velocity_m_s"] = float(np.average(vy, weights=region["mass"]))
+            row[f"{layer}_displacement_mm"] = 1e3 * float(np.average(y - region["y0"], weights=region["mass"]))
+        else:
+            row[f"{layer}_velocity_m_s"] = row[f"{layer}_displacement_mm"] = float("nan")
+        row[f"{layer}_stress_MPa"] = 1e-6 * circle_stress_yy(region)
+    return row
+
+
+def with_accelerations(series, layers):
+    """Add ``<layer>_acceleration_m_s2`` columns: central difference of the sampled velocity."""
+    # the first sample may repeat the start time (sampler fired on the start step)
+    out = series.drop_duplicates(subset="time_s", keep="last").reset_index(drop=True)
+    t = out["time_s"].to_numpy()
+    for layer in layers:
+        out[f"{layer}_acceleration_m_s2"] = np.gradient(out[f"{layer}_velocity_m_s"].to_numpy(), t)
+    return out

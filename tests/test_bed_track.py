@@ -1,0 +1,99 @@
+"""Smoke runs of the ballast bed, the longitudinal resistance test and the track load (under yade).
+
+One smoke bed is built and settled once (into a temporary cache); the
+resistance and track runs load it from there, as repeated runs of the study do.
+The bounds are physical or geometric tolerances, stated where they are used.
+"""
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from analysis import resistance as eq1
+from conftest import requires_yade, run_yade
+
+pytestmark = requires_yade
+
+
+def _ok(out):
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bedtrack")
+    common = ["resolution=smoke", f"results_dir={root}", f"cache_dir={root / 'cache'}", "seed=3"]
+    _ok(run_yade("yade_scripts/bed.py", *common, "run_name=b", timeout=1200))
+    bed = json.loads((root / "bed" / "b" / "bed.json").read_text())
+    out = run_yade("yade_scripts/resistance.py", *common, "run_name=r", "max_displacement_mm=3", timeout=900)
+    _ok(out)
+    track = run_yade("yade_scripts/track.py", *common, "run_name=t", "cycles=2", timeout=900)
+    _ok(track)
+    return {"root": root, "bed": bed, "resistance_log": out.stdout}
+
+
+def test_bed_layers_sleepers_and_gradation(smoke):
+    bed = smoke["bed"]
+    # asphalt: the requested 0.16 m within the lattice's quantisation (one smoke sphere diameter, 28 mm)
+    assert bed["asphalt_thickness_m"] == pytest.approx(0.16, abs=0.028)
+    # ballast under the sleeper: 0.30 m placed; the sleeper beds into its pocket by at most a few centimetres
+    assert 0.25 < bed["ballast_under_sleeper_m"] <= 0.305
+    assert bed["sleeper_spacing_m"] == pytest.approx(0.67, abs=0.005)
+    # Table 2 passing, within 8 percentage points per sieve for a few hundred smoke clumps
+    sample = np.array(bed["ballast_passing_sample_pct"])
+    target = np.array(bed["ballast_passing_target_pct"])
+    assert np.all(np.abs(sample - target) < 8), f"sample {sample} vs Table 2 {target}"
+    # settled: no contact overlaps more than 5 % of the smaller radius
+    assert bed["max_overlap_over_radius"] < 0.05
+
+
+def test_resistance_positive_growing_and_fitted(smoke):
+    series = pd.read_csv(smoke["root"] / "resistance" / "r" / "series.csv")
+    summary = json.loads((smoke["root"] / "resistance" / "r" / "summary.json").read_text())
+    assert summary["settled_from_cache"] is True, "the resistance run reuses the settled bed"
+    y, q = series["displacement_mm"].to_numpy(), series["resistance_kN"].to_numpy()
+    assert y[-1] >= 3.0
+    early, later = q[(y > 0.05) & (y < 0.3)].mean(), q[(y > 0.8) & (y < 1.5)].mean()
+    assert early > 0 and later > early, f"Q grows at first ({early:.2f} -> {later:.2f} kN)"
+    fit = eq1.fit_resistance(y[y > 0], q[y > 0])
+    assert fit["r2"] > 0.5, f"Eq. 1 describes the model's own curve (R2 {fit['r2']:.3f})"
+    for key in ("Q0_kN", "B", "Z", "C", "N", "r2_vs_measured", "rmse_vs_measured_kN", "n_ballast", "n_asphalt",
+                "n_subgrade", "wall_time_s"):
+        assert key in summary
+
+
+def test_track_sleeper_follows_load_and_base_pressure_balances(smoke):
+    folder = smoke["root"] / "track" / "t"
+    series = pd.read_csv(folder / "series.csv")
+    t = series["time_s"].to_numpy()
+    d = series["sleeper_displacement_mm"].to_numpy()
+    load = series["load_kN"].to_numpy()
+    # down and back with the load's period: the displacement, less its permanent drift, follows the load
+    drift = np.polyval(np.polyfit(t, d, 1), t)
+    assert np.corrcoef(d - drift, load)[0, 1] > 0.6
+    assert d.min() < 0, "the loaded sleeper goes down"
+    # stress under the sleeper: compressive, and its mean is the applied load plus the sleeper's weight over
+    # the base (0.32 m x the load length, 1 m); inertia averages out over whole cycles. 5 % tolerance.
+    params = json.loads((folder / "params.json").read_text())
+    base = 0.32 * params["parameters"]["load_length_m"]
+    weight = params["bed_calibration"]["sleeper_mass_per_length_kg_m"] * 9.81 * params["parameters"]["load_length_m"]
+    expected = np.mean((-load * 1e3 + weight) / base) / 1e6
+    assert series["sleeper_stress_MPa"].mean() == pytest.approx(expected, rel=0.05)
+    assert (series["ballast_stress_MPa"] > 0).mean() > 0.95, "the ballast under the sleeper stays in compression"
+
+
+def test_track_velocity_amplitude_falls_with_depth(smoke):
+    summary = json.loads((smoke["root"] / "track" / "t" / "summary.json").read_text())
+    peaks = [summary["layers"][k]["peak_velocity_m_s"] for k in ("sleeper", "ballast", "asphalt", "subgrade")]
+    assert all(a > b for a, b in zip(peaks, peaks[1:])), f"peak |v| sleeper -> subgrade: {peaks}"
+
+
+def test_track_bad_load_file_stops_before_simulation(tmp_path):
+    bad = tmp_path / "bad.txt"
+    bad.write_text("time_s,force_kN\n0,1\n0,2\n")
+    out = run_yade("yade_scripts/track.py", "resolution=smoke", f"load={bad}", f"results_dir={tmp_path}",
+                   f"cache_dir={tmp_path / 'cache'}", timeout=120)
+    assert out.returncode == 2
+    assert "load" in out.stderr and "bad.txt" in out.stderr
+    assert not (tmp_path / "track").exists() and not (tmp_path / "cache").exists()

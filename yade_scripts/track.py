@@ -1,0 +1,231 @@
+# -*- encoding=utf-8 -*-
+"""Track dynamics: a vertical load on the middle sleeper of the settled bed (paper Section 3).
+
+The bed of lib/bed.py (7 sleepers, ballast, asphalt graded gravel layer of
+``asphalt_thickness_m``, subgrade; absorbing bands on the sides and bottom) is
+loaded on its middle sleeper by
+
+- the paper's Eq. 2, F(t) = F0 (-1 - sin(2 pi f t - pi/2)), for ``cycles`` cycles
+  (``load="eq2"``, Sections 3.1-3.3, Table 4, Figures 12-14), or
+- any load file that ``loads`` reads (``load="loads/data/vertical_load_120kmh.txt"``,
+  Section 3.4, Figures 15-16), over ``load_window_s`` from ``load_start_s``.
+
+Load scaling: the paper's plane model has unit thickness, so its sleeper load
+is a force per metre of sleeper (370 kPa over 0.32 m x 1 m gives its 118.4 kN).
+The model's slice of thickness t carries F * t / ``load_length_m``.
+Sign: upward positive (the package's convention); the train load is negative.
+The load is held constant over each sampling period (updated by the sampler, so
+no Python runs every step): at the default 10 kHz that is far above the load's
+content.
+
+Monitoring (paper: measurement circles): the sleeper itself, and a circle of
+``monitor_radius_m`` under the sleeper's centre in the middle of the ballast,
+of the asphalt layer and of the subgrade. Per region: mass-weighted mean
+vertical velocity of the particles that start in it, their mean vertical
+displacement, the acceleration (central difference of the sampled velocity),
+and the vertical stress from the contacts whose contact point lies inside the
+circle, sigma_yy = sum(f_y l_y) / (pi r^2 t), compressive positive (l: branch
+vector between the two particles' centres). For the sleeper, the "stress" is
+the mean contact pressure on its base, the vertical contact force over
+(bottom width x t). Sampling every ``sample_period_s`` (default 1e-4 s, so the
+spectrum reaches 5 kHz).
+
+Dynamics: no Cundall local damping (``local_damping=0``: it distorts dynamic
+response and spectra); the energy leaves through the absorbing bands and
+friction.
+
+Run:   yade -n -x yade_scripts/track.py [name=value ...]
+Writes results/<experiment>/<run>/{series.csv, params.json, summary.json, track.png}.
+"""
+import os
+import sys
+import time
+
+# yade -x runs the script with sys.argv[0] = its path (__file__ is yade's own).
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0]))))
+
+readParamsFromTable(
+    noTableOk=True,
+    resolution="default",  # smoke | default | paper (see lib/bed.py)
+    seed=1,  # ballast shapes, sizes and placement
+    asphalt_thickness_m=0.16,  # asphalt graded gravel layer (paper: 0.08, 0.16, 0.24)
+    load="eq2",  # "eq2" or a load file (see loads/README.md)
+    f0_kN=60.0,  # Eq. 2 half-peak force (paper: 60 kN, peak 120 kN)
+    frequency_hz=10.0,  # Eq. 2 frequency (paper: 10 Hz)
+    cycles=3,  # Eq. 2 cycles (paper: 3)
+    load_start_s="peak",  # load file: where the applied window starts (s), or "peak": just before the largest load
+    load_window_s=0.25,  # load file: length of the applied window (s)
+    load_length_m=1.0,  # sleeper length the load is spread over (paper's unit thickness)
+    sample_period_s=1e-4,  # monitoring period (1e-4 s: spectrum to 5 kHz)
+    monitor_radius_m=0.08,  # measurement circles
+    local_damping=0.0,  # Cundall non-viscous damping (0 for dynamics)
+    settle_unbalanced=0.01,  # settling ends below this unbalanced-force ratio ...
+    settle_velocity_m_s=2e-3,  # ... or once the rms particle velocity is below this
+    settle_max_steps=400000,
+    dt_safety=0.7,  # timestep / critical timestep
+    bed_calibration="calibration/bed/parameters.json",
+    asphalt_calibration="calibration/specimen/parameters.json",
+    calibration_overrides={},  # {name: value} on top of the bed calibration file
+    cache_dir="results/cache",  # settled beds
+    results_dir="results",
+    experiment="track",  # results/<experiment>/<run>
+    run_name="",  # default: the batch description, else <resolution>-t<cm>-<load>-seed<seed>
+)
+from yade.params import table
+
+import numpy as np
+import pandas as pd
+
+from analysis import track as track_analysis
+from analysis.figures import track_figure
+from lib import bed, monitors
+from lib import params as lp
+from lib import results, runner
+from loads import eq2
+from loads.fileformat import LoadFileError, read_load_history
+
+
+RAMP_S = 0.005
+
+
+def window_start(time_s, force_kN, start, window_s):
+    """Start (s) of the applied window: a number, or "peak": the last quiet moment (|F| <= 10 % of
+    the peak) before the largest load, so that the window opens on a nearly unloaded sleeper."""
+    if start != "peak":
+        return float(start)
+    k = int(np.argmin(force_kN))
+    quiet = np.flatnonzero(np.abs(force_kN[:k + 1]) <= 0.1 * abs(force_kN[k]))
+    return float(time_s[quiet[-1]] if quiet.size else max(0.0, time_s[k] - 0.5 * window_s))
+
+
+def validate(p):
+    lp.choice(p, "resolution", tuple(bed.RESOLUTIONS))
+    lp.integer(p, "seed", minimum=0)
+    lp.integer(p, "cycles", minimum=1)
+    lp.integer(p, "settle_max_steps", minimum=1)
+    lp.positive(p, "asphalt_thickness_m", "f0_kN", "frequency_hz", "load_window_s", "load_length_m",
+                "sample_period_s", "monitor_radius_m", "settle_unbalanced", "settle_velocity_m_s", "dt_safety")
+    lp.non_negative(p, "local_damping")
+    lp.require(p["load_start_s"] == "peak" or (isinstance(p["load_start_s"], (int, float)) and p["load_start_s"] >= 0),
+               "load_start_s", f"must be 'peak' or a time >= 0 s, got {p['load_start_s']!r}")
+    lp.require(p["local_damping"] < 1, "local_damping", f"must be < 1, got {p['local_damping']}")
+    lp.require(p["asphalt_thickness_m"] <= 0.5, "asphalt_thickness_m", f"must be <= 0.5 m, got {p['asphalt_thickness_m']}")
+    if p["load"] == "eq2":
+        history = eq2.eq2_history(duration_s=p["cycles"] / p["frequency_hz"], sample_rate_Hz=max(5000.0, 50 * p["frequency_hz"]),
+                                  f0_kN=p["f0_kN"], frequency_Hz=p["frequency_hz"])
+        t, f = history.time_s, history.force_kN
+    else:
+        path = p["load"] if os.path.isabs(p["load"]) else os.path.join(results.repo_root(), p["load"])
+        try:
+            history = read_load_history(path)
+        except LoadFileError as exc:
+            raise lp.ParameterError(f"load: {exc}")
+        start = window_start(history.time_s, history.force_kN, p["load_start_s"], p["load_window_s"])
+        keep = (history.time_s >= start) & (history.time_s <= start + p["load_window_s"])
+        lp.require(keep.sum() >= 2, "load_window_s", f"the window [{start}, {start + p['load_window_s']}] s "
+                   f"holds fewer than 2 samples of {p['load']}")
+        t, f = history.time_s[keep] - history.time_s[keep][0], history.force_kN[keep]
+        # ramp in over RAMP_S, so that the bed is not struck by a step at the window's start
+        f = f * np.clip(t / RAMP_S, 0.0, 1.0)
+    bed_cal = lp.load_calibration(p["bed_calibration"], "bed_calibration", results.repo_root(),
+                                  p["calibration_overrides"])
+    asphalt_cal = lp.load_calibration(p["asphalt_calibration"], "asphalt_calibration", results.repo_root())
+    return (t, f, history.metadata), bed_cal, asphalt_cal
+
+
+try:
+    p = lp.collect(table, sys.argv[1:])
+    (load_t, load_kN, load_meta), bed_cal, asphalt_cal = validate(p)
+except lp.ParameterError as exc:
+    print(f"track: bad parameter: {exc}", file=sys.stderr)
+    sys.exit(2)
+
+load_label = "eq2" if p["load"] == "eq2" else os.path.splitext(os.path.basename(p["load"]))[0]
+run_name = lp.run_name(p["run_name"], O.tags,
+                       f"{p['resolution']}-t{round(100 * p['asphalt_thickness_m'])}cm-{load_label}-seed{p['seed']}")
+wall_start = time.time()
+cache = p["cache_dir"] if os.path.isabs(p["cache_dir"]) else os.path.join(results.repo_root(), p["cache_dir"])
+try:
+    model = bed.build(p, bed_cal, asphalt_cal, np.random.default_rng(p["seed"]), cache)
+except RuntimeError as exc:
+    print(f"track: bed preparation failed: {exc}", file=sys.stderr)
+    sys.exit(3)
+build_time = time.time() - wall_start
+bed.integrator().damping = p["local_damping"]
+bed.set_absorbing(True)
+
+sleeper_id = model["middle_sleeper"]
+regions = monitors.track_regions(model, p["monitor_radius_m"])
+slice_factor = model["thickness_m"] / p["load_length_m"]  # whole-load kN -> slice N is 1e3 * this
+sample_steps = max(1, int(round(p["sample_period_s"] / O.dt)))
+duration = float(load_t[-1])
+t0 = O.time
+
+
+def applied_kN(t):
+    return float(np.interp(t, load_t, load_kN, left=load_kN[0], right=0.0))
+
+
+def sample():
+    now = O.time - t0
+    # hold the load of the coming period at its mid-point value
+    O.forces.setPermF(sleeper_id, (0, 1e3 * slice_factor * applied_kN(now + 0.5 * sample_steps * O.dt), 0))
+    row = {"time_s": now, "iteration": O.iter, "load_kN": applied_kN(now)}
+    row.update(monitors.sample_regions(regions))
+    return row
+
+
+def finished(rows):
+    return rows[-1]["time_s"] >= duration
+
+
+def progress_of(row):
+    return (f"t {row['time_s']:.4f} s, load {row['load_kN']:.1f} kN, sleeper "
+            f"{row['sleeper_displacement_mm']:.3f} mm", row["time_s"] / duration)
+
+
+loop_start = time.time()
+margin = 1.0
+try:
+    rows = runner.run_sampled(
+        sample, finished, sample_steps, max_steps=O.iter + int(2 * duration / O.dt) + 1000,
+        progress=runner.Progress("track"), progress_of=progress_of,
+        region=((-margin, -margin), (model["length_m"] + margin, model["levels"]["ballast_top"] + margin),
+                runner.free_bodies()))
+except runner.BlowUp as exc:
+    print(f"track: simulation failed: {exc}", file=sys.stderr)
+    sys.exit(3)
+loop_time = time.time() - loop_start
+O.forces.setPermF(sleeper_id, (0, 0, 0))
+
+series = monitors.with_accelerations(pd.DataFrame(rows), monitors.LAYERS)
+summary = {
+    "experiment": p["experiment"], "run": run_name, "resolution": p["resolution"], "seed": p["seed"],
+    "asphalt_thickness_m": p["asphalt_thickness_m"], "asphalt_thickness_cm": round(100 * p["asphalt_thickness_m"], 3),
+    "load": p["load"], "load_data_kind": load_meta.get("data_kind", "eq2" if p["load"] == "eq2" else "unknown"),
+    "speed_kmh": float(load_meta["speed_kmh"]) if "speed_kmh" in load_meta else None,
+    "peak_load_kN": float(np.min(load_kN)), "load_length_m": p["load_length_m"],
+    "layers": track_analysis.layer_summary(series, monitors.LAYERS,
+                                           frequency_hz=p["frequency_hz"] if p["load"] == "eq2" else None),
+    "monitor_radius_m": p["monitor_radius_m"], "monitor_particles": {k: len(v["ids"]) for k, v in regions.items()},
+    "n_ballast": model["n_ballast"], "n_asphalt": model["n_asphalt"], "n_subgrade": model["n_subgrade"],
+    "n_sleepers": model["n_sleepers"], "thickness_m": model["thickness_m"], "settled_from_cache": model["from_cache"],
+    "dt_s": O.dt, "dt_over_critical": p["dt_safety"], "sample_period_s": sample_steps * O.dt,
+    "steps": int(rows[-1]["iteration"] - rows[0]["iteration"]), "build_time_s": build_time, "loop_time_s": loop_time,
+    "wall_time_s": time.time() - wall_start,
+    "particle_steps_per_s": (model["n_ballast"] + model["n_asphalt"] + model["n_subgrade"] + model["n_sleepers"])
+    * (rows[-1]["iteration"] - rows[0]["iteration"]) / loop_time,
+}
+if p["load"] != "eq2":
+    summary["ballast_spectrum"] = track_analysis.ballast_spectrum_peak(series)
+with results.RunFolder(p["results_dir"], p["experiment"], run_name) as out:
+    out.write_csv("series.csv", series)
+    out.write_json("params.json", {"parameters": p, "bed_calibration": bed_cal, "asphalt_calibration": asphalt_cal,
+                                   "load_metadata": load_meta,
+                                   "derived": {k: v for k, v in model.items() if k not in ("ids",)},
+                                   "provenance": results.provenance()})
+    out.write_json("summary.json", summary)
+    track_figure(series, monitors.LAYERS, out.file("track.png"), title=f"{p['experiment']} {run_name}")
+sl = summary["layers"]["sleeper"]
+print(f"track: sleeper peak displacement {sl['peak_displacement_mm']:.3f} mm, peak velocity {sl['peak_velocity_m_s']:.3g} m/s; "
+      f"{summary['steps']} steps in {summary['wall_time_s']:.1f} s -> {out.final}")
