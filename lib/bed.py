@@ -58,6 +58,7 @@ from yade.wrapper import (
     InsertionSortCollider,
     LinearDragEngine,
     NewtonIntegrator,
+    Sphere,
 )
 
 from lib import bonds, gradation, packing, runner, shapes
@@ -77,7 +78,7 @@ BALLAST_MIN_MM = 16.0  # below the 22.4 mm sieve (3 % passing): assumed lower bo
 # pile (~67 % solid), and compacts further as it settles under gravity; a
 # BALLAST_OVERFILL share more than the crib level needs is deposited and the
 # excess trimmed off, as a ballast regulator profiles a dumped and compacted bed.
-BALLAST_OVERFILL = 0.12
+BALLAST_OVERFILL = 0.3
 DROP_TRIES = 40  # drop positions tried per clump (the lowest landing wins): denser pile, less to settle
 # Solid fraction of the settled 2D ballast (measured here ~0.8): the particle
 # density that gives the declared bulk density; masses are rescaled to the exact
@@ -151,7 +152,7 @@ def cache_key(p, bed_cal, asphalt_cal):
     """Hash of everything that shapes the settled bed."""
     keys = ("resolution", "asphalt_thickness_m", "seed", "settle_unbalanced", "settle_velocity_m_s")
     blob = json.dumps({"p": {k: p[k] for k in keys}, "bed": bed_cal, "asphalt": asphalt_cal,
-                       "version": 12}, sort_keys=True, default=float)
+                       "version": 13}, sort_keys=True, default=float)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 
@@ -424,7 +425,7 @@ def _member_disks(cid):
                      for m in O.bodies[cid].shape.members])
 
 
-def _ballast_surface(info, bin_m=0.1):
+def _ballast_surface(info, bin_m=0.2):
     """Lowest of the ballast's highest points over bins of ``bin_m`` along the track (m)."""
     tops = {}
     for cid in info["ids"]["ballast"]:
@@ -495,6 +496,40 @@ def _fastest(info, n=3):
                      f"{b.state.vel.norm():.3g} m/s" for b in bodies)
 
 
+def _refill_cribs(p, info, rng, n_sizes=1500, tries=10):
+    """Top the cribs up to the crib level with ballast dropped onto the seated bed; return the count.
+
+    Excavating a pocket removes every clump that reaches into the sleeper's
+    section, so gaps open along the sleeper's sides and it beds into its pocket;
+    the crib ballast would not touch its faces. As a ballast train tops up the
+    cribs after tamping, clumps of the Table 2 gradation are dropped onto the bed
+    (sleepers included) wherever they come to rest below the crib level.
+    """
+    res = RESOLUTIONS[p["resolution"]]
+    templates, areas = shapes.template_set(5, rng, n_disks=res["ballast_disks"])
+    pile = np.array([(b.state.pos[0], b.state.pos[1], b.shape.radius) for b in O.bodies
+                     if isinstance(b.shape, Sphere)])
+    sizes = gradation.sample_sizes(gradation.BALLAST_SIEVES_MM, gradation.BALLAST_PASSING_PCT, BALLAST_MIN_MM,
+                                   gradation.BALLAST_SIEVES_MM[-1], n_sizes * float(np.mean(areas)) * 30.0 ** 2,
+                                   float(np.mean(areas)), rng) * 1e-3
+    crib = info["levels"]["ballast_top"]
+    added = packing.drop_clumps((0.0, info["length_m"]), 0.0, sizes, templates, rng, tries=tries, pile=pile,
+                                max_top=crib)
+    mat = info["materials"]["ballast"]
+    density = sum(O.bodies[c].state.mass for c in info["ids"]["ballast"]) / sum(
+        shapes.union_area(_member_disks(c)) for c in info["ids"]["ballast"])
+    for disks in added:
+        cid, _ = O.bodies.appendClumped([utils.sphere((x, y, 0), r, material=mat) for x, y, r in disks],
+                                        discretization=8)
+        _set_mass([O.bodies[cid]], density * shapes.union_area(disks))
+        O.bodies[cid].state.blockedDOFs = "zXY"
+        info["ids"]["ballast"].append(cid)
+    info["n_ballast"] = len(info["ids"]["ballast"])
+    info["n_ballast_disks"] = sum(len(O.bodies[c].shape.members) for c in info["ids"]["ballast"])
+    info["ballast_mass_kg"] = sum(O.bodies[c].state.mass for c in info["ids"]["ballast"])
+    return len(added)
+
+
 def _refresh_friction():
     """Give every existing contact the friction of its materials (Ip2's rule: the smaller angle)."""
     for inter in O.interactions:
@@ -559,6 +594,8 @@ def _settle(p, info):
     settle("sleepers seated")
     info["sleeper_drop_after_seating_m"] = placed - float(np.mean([O.bodies[i].state.pos[1]
                                                                    for i in info["ids"]["sleepers"]]))
+    info["crib_refill"] = _refill_cribs(p, info, np.random.default_rng(p["seed"] + 1000))
+    settle("cribs refilled")
     newton.damping = damping
     info["settle_steps"] = O.iter - start
     info["settle_time_s"] = O.time

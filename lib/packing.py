@@ -210,7 +210,7 @@ def overlaps_polygon(disks, polygon, clearance=0.0):
     return dist.max(axis=1) < disks[:, 2] + clearance
 
 
-def drop_clumps(x_range, floor_y, sizes, templates, rng, tries=6):
+def drop_clumps(x_range, floor_y, sizes, templates, rng, tries=6, pile=None, max_top=None):
     """Deposit clumps by dropping them one at a time onto the pile (numpy only).
 
     Each clump (random template, random in-plane orientation) is dropped
@@ -233,6 +233,11 @@ def drop_clumps(x_range, floor_y, sizes, templates, rng, tries=6):
     rng : numpy.random.Generator
     tries : int
         Drop positions tried per clump (the lowest landing wins).
+    pile : ndarray (n, 3), optional
+        Disks already in place (m) to drop onto (e.g. a settled bed and its sleepers).
+    max_top : float, optional
+        A clump whose top would come to rest above this height (m) is not placed:
+        fills hollows up to a level.
 
     Returns
     -------
@@ -240,7 +245,8 @@ def drop_clumps(x_range, floor_y, sizes, templates, rng, tries=6):
         Disks (x, y, r) of each clump, in metres.
     """
     x_lo, x_hi = map(float, x_range)
-    px, py, pr = np.empty(0), np.empty(0), np.empty(0)
+    base = np.empty((0, 3)) if pile is None else np.asarray(pile, float).reshape(-1, 3)
+    px, py, pr = base[:, 0].copy(), base[:, 1].copy(), base[:, 2].copy()
     placed = []
     for size in rng.permutation(np.asarray(sizes, float)):
         shape = shapes.place(templates[int(rng.integers(len(templates)))], size, rng.uniform(0, 2 * np.pi), (0.0, 0.0))
@@ -260,6 +266,8 @@ def drop_clumps(x_range, floor_y, sizes, templates, rng, tries=6):
             if best is None or rest < best[1]:
                 best = (x0, rest)
         disks = np.column_stack([best[0] + dx, best[1] + dy, r])
+        if max_top is not None and np.max(disks[:, 1] + r) > max_top:
+            continue
         placed.append(disks)
         px, py, pr = np.concatenate([px, disks[:, 0]]), np.concatenate([py, disks[:, 1]]), np.concatenate([pr, disks[:, 2]])
     return placed
