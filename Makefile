@@ -11,7 +11,7 @@ JOBS ?= 2
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest
 RESULTS := results
 
-.PHONY: help deps test study specimen resistance thickness speed bed calibrate-specimen bench lab-curve loads clean
+.PHONY: help deps test study specimen resistance thickness speed loop report bed calibrate-specimen bench lab-curve loads clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -20,6 +20,8 @@ help:
 	@echo "make resistance          longitudinal ballast resistance of a sleeper (default resolution)"
 	@echo "make thickness           Eq. 2 sleeper load on 8/16/24 cm asphalt beds (Table 4, Figures 12-14)"
 	@echo "make speed               80/120/160 km/h sleeper loads on the 16 cm bed (Figure 16)"
+	@echo "make loop                residual of the resistance vs in situ -> missing effect -> switch -> error before/after"
+	@echo "make report              report/index.html and report/summary.md: the paper's numbers beside ours"
 	@echo "make bed                 build, settle and draw the 16 cm bed (Figure 9)"
 	@echo "make calibrate-specimen  recalibrate the specimen bond parameters against the lab curve"
 	@echo "make bench               speed figures (printed, and written to results/bench.json)"
@@ -41,8 +43,12 @@ test: deps
 	$(PY) -m pytest -q tests
 
 # resistance first: it settles the 16 cm bed that thickness and speed then load from the cache.
-study: deps specimen resistance thickness speed
-	@echo "study done: see $(RESULTS)/"
+# The wall time goes to results/study_wall_time.json (make bench reports it).
+study: deps
+	@start=$$(date +%s); \
+	$(MAKE) --no-print-directory specimen resistance bed thickness speed report; \
+	$(PY) -c "import json,sys; json.dump({'wall_time_s': float(sys.argv[1]), 'targets': 'specimen resistance bed thickness speed report'}, open('$(RESULTS)/study_wall_time.json', 'w'))" $$(( $$(date +%s) - start ))
+	@echo "study done: see $(RESULTS)/ and report/index.html"
 
 # Four packings (seeds) at default resolution as parallel single-thread jobs; the
 # sweep fails if any row failed. Their mean and spread: results/specimen/summary.json.
@@ -74,6 +80,14 @@ speed: deps
 	    --results $(RESULTS) --jobs $(JOBS) resolution="'default'" experiment="'speed'"
 	$(PY) -m analysis summarize-speed $(RESULTS)/speed --runs v80kmh v120kmh v160kmh \
 	    --out $(RESULTS)/speed/summary.json
+
+# Close the loop on the resistance: residual vs the in-situ curve -> effect -> switch -> error before/after.
+loop: deps
+	$(PY) -m calibration.loop --results $(RESULTS)
+
+# The reproduction report from whatever results/ holds (a missing result is shown as missing).
+report:
+	$(PY) -m analysis.report --results $(RESULTS) --out report
 
 bed: deps
 	$(YADE) yade_scripts/bed.py resolution=default run_name=default-t16cm

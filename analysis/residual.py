@@ -586,8 +586,10 @@ _RATE = {
 _OUT_OF_PLANE = {
     "name": "out-of-plane resistance",
     "description": "the rail panel's dead load and the crib/shoulder ballast acting on the "
-                   "sleeper's out-of-plane faces add friction the plane (2-D) model lacks",
-    "switch": "out_of_plane_resistance",
+                   "sleeper's out-of-plane faces add friction the plane (2-D) model lacks; "
+                   "the switch in yade_scripts/resistance.py adds the dead load (the crib and "
+                   "shoulder faces are not modelled yet)",
+    "switch": "rail_panel_load_kN",
 }
 MECHANISMS = {
     "specimen": {

@@ -530,6 +530,24 @@ def _refill_cribs(p, info, rng, n_sizes=1500, tries=10):
     return len(added)
 
 
+def apply_rail_panel_load(info, load_kN, settle_unbalanced, max_steps=50000):
+    """Put a constant downward load (kN per whole sleeper) on every sleeper and let the bed take it.
+
+    The slice carries load_kN * t / SLEEPER_LENGTH_M. Returns the steps it took
+    (0 when the load is off).
+    """
+    if load_kN <= 0:
+        return {"settle_steps": 0}
+    force = -1e3 * load_kN * info["thickness_m"] / SLEEPER_LENGTH_M
+    for sid in info["ids"]["sleepers"]:
+        O.forces.setPermF(sid, (0, force, 0))
+    start = O.iter
+    O.run(500, True)
+    while utils.unbalancedForce() > settle_unbalanced and O.iter - start < max_steps:
+        O.run(1000, True)
+    return {"settle_steps": O.iter - start}
+
+
 def _refresh_friction():
     """Give every existing contact the friction of its materials (Ip2's rule: the smaller angle)."""
     for inter in O.interactions:

@@ -270,7 +270,7 @@ def test_mechanism_table():
     assert residual.mechanism("specimen", "delay")["switch"] == "seating_strain"
     assert residual.mechanism("track", "damping")["switch"] == "ballast_viscous_damping"
     assert residual.mechanism("track", "delay")["switch"] == "subgrade_modulus"
-    assert residual.mechanism("resistance", "scale")["switch"] == "out_of_plane_resistance"
+    assert residual.mechanism("resistance", "scale")["switch"] == "rail_panel_load_kN"
     other = residual.mechanism("resistance", "harmonic")
     assert other["name"] == "unexplained" and "harmonic" in other["description"]
     assert other["switch"] is None
@@ -314,11 +314,11 @@ def test_cli_round_trip_with_mechanism(resistance_files, capsys):
     assert result["n_points"] == SHAPES["resistance"][1][2]  # simulated grid covers all
     assert len(result["x_range"]) == 2
     assert result["effect"] == "offset"
-    assert result["mechanism"]["switch"] == "out_of_plane_resistance"
+    assert result["mechanism"]["switch"] == "rail_panel_load_kN"
     assert set(result["mechanism"]) == {"name", "description", "switch"}
     assert abs(result["parameters"]["c"] - EFFECTS["resistance"]["offset"]["c"]) < 0.15
     printed = capsys.readouterr().out
-    assert "offset" in printed and "out_of_plane_resistance" in printed
+    assert "offset" in printed and "rail_panel_load_kN" in printed
 
 
 def test_cli_as_module_subprocess(resistance_files):

@@ -9,6 +9,11 @@ thickness t) to a whole sleeper (2.6 m): Q = F_slice * 2.6 m / t. It is
 recorded against the sleeper's displacement y up to ``max_displacement_mm`` and
 fitted with Eq. 1, Q = Q0 - B*y^Z + C*y^(1/N).
 
+Switch (issue 6, off in the paper's baseline): ``rail_panel_load_kN`` puts the
+dead load of the rails and fastenings on every sleeper (two 60 kg/m rails over
+0.67 m plus fastenings: ~0.9 kN) before the push; it raises the base friction
+the plane model can mobilise.
+
 The paper pushes at 1 mm/s. That is ~6 s of simulated time; ``push_speed_m_s``
 defaults to a faster push that `make resistance-rate-check` compares with the
 slower one (the study reports the difference).
@@ -39,6 +44,7 @@ readParamsFromTable(
     bed_calibration="calibration/bed/parameters.json",
     asphalt_calibration="calibration/specimen/parameters.json",
     calibration_overrides={},  # {name: value} on top of the bed calibration file
+    rail_panel_load_kN=0.0,  # switch (issue 6), off in the paper's baseline: dead load of rails and fastenings per sleeper
     vtk=False,  # VTK output of particles and contact forces (ParaView), like Figures 10-11
     cache_dir="results/cache",  # settled beds
     results_dir="results",
@@ -62,7 +68,7 @@ def validate(p):
     lp.integer(p, "settle_max_steps", minimum=1)
     lp.positive(p, "asphalt_thickness_m", "push_speed_m_s", "max_displacement_mm", "sample_displacement_mm",
                 "settle_unbalanced", "settle_velocity_m_s", "dt_safety")
-    lp.non_negative(p, "local_damping")
+    lp.non_negative(p, "local_damping", "rail_panel_load_kN")
     lp.require(p["local_damping"] < 1, "local_damping", f"must be < 1, got {p['local_damping']}")
     lp.require(p["asphalt_thickness_m"] <= 0.5, "asphalt_thickness_m", f"must be <= 0.5 m, got {p['asphalt_thickness_m']}")
     lp.require(p["push_speed_m_s"] <= 0.5, "push_speed_m_s", f"must be <= 0.5 m/s (quasi-static), got {p['push_speed_m_s']}")
@@ -90,6 +96,7 @@ except RuntimeError as exc:
 build_time = time.time() - wall_start
 bed.integrator().damping = p["local_damping"]
 
+rail_panel = bed.apply_rail_panel_load(model, p["rail_panel_load_kN"], p["settle_unbalanced"])
 sleeper = O.bodies[model["middle_sleeper"]]
 members = list(sleeper.shape.members.keys())
 x0 = sleeper.state.pos[0]
@@ -156,6 +163,7 @@ summary = {
     "n_ballast": model["n_ballast"], "n_ballast_disks": model["n_ballast_disks"], "n_asphalt": model["n_asphalt"],
     "n_subgrade": model["n_subgrade"], "n_sleepers": model["n_sleepers"], "asphalt_bonds": model["asphalt_bonds"],
     "thickness_m": model["thickness_m"], "settled_from_cache": model["from_cache"],
+    "rail_panel_load_kN": p["rail_panel_load_kN"], "rail_panel_settle_steps": rail_panel["settle_steps"],
     "settle_steps": model.get("settle_steps"), "dt_s": O.dt, "dt_over_critical": p["dt_safety"],
     "steps": int(rows[-1]["iteration"]), "build_time_s": build_time, "loop_time_s": loop_time,
     "wall_time_s": time.time() - wall_start,
