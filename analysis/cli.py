@@ -19,6 +19,7 @@ COMMAND_MODULES = (
     "analysis.residual",
     "analysis.summary",
     "analysis.sweeps",
+    "analysis.report",
 )
 
 

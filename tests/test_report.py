@@ -1,0 +1,317 @@
+"""The study report (analysis/report.py) built from the fixture tree tests/fixtures/report_results/.
+
+The fixture holds made-up numbers (see its README.md); the tests add tiny PNG files where the
+study writes its figures. No yade, no simulation: each test takes about a second.
+"""
+import argparse
+import os
+import re
+import shutil
+import struct
+import subprocess
+import sys
+import zlib
+
+import pytest
+
+from analysis import report
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+FIXTURE = os.path.join(ROOT, "tests", "fixtures", "report_results")
+FIGURE_FILES = (
+    "specimen/seed1/specimen.png", "specimen/seed2/specimen.png", "resistance/seed1/resistance.png",
+    "thickness/thickness.png", "thickness/t8cm/track.png", "thickness/t16cm/track.png", "thickness/t24cm/track.png",
+    "speed/speed_spectra.png", "speed/v80kmh/track.png", "speed/v120kmh/track.png", "speed/v160kmh/track.png",
+    "bed/s1/bed.png",
+)
+MD_COLUMNS = {name: i for i, name in enumerate(report.HEADERS)}
+
+
+def tiny_png(width=4, height=3):
+    """A valid RGB PNG of ``width`` x ``height`` pixels (bytes)."""
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    raw = b"".join(b"\x00" + bytes([200, 100, 50]) * width for _ in range(height))
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+
+
+def copy_fixture(folder):
+    """A copy of the fixture tree in ``folder``/results with a tiny PNG at every figure the study writes."""
+    tree = folder / "results"
+    shutil.copytree(FIXTURE, tree)
+    for rel in FIGURE_FILES:
+        (tree / rel).write_bytes(tiny_png())
+    return tree
+
+
+@pytest.fixture
+def results_tree(tmp_path):
+    """A fresh copy of the fixture tree (for tests that change it)."""
+    return copy_fixture(tmp_path)
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """The report of the complete fixture tree, built once: (summary.md text, index.html text, out folder)."""
+    folder = tmp_path_factory.mktemp("report")
+    md, page = build(copy_fixture(folder), folder / "report")
+    return md, page, folder / "report"
+
+
+def build(results, out):
+    assert report.main(["--results", str(results), "--out", str(out)]) == 0
+    with open(out / "summary.md", encoding="utf-8") as stream:
+        md = stream.read()
+    with open(out / "index.html", encoding="utf-8") as stream:
+        page = stream.read()
+    return md, page
+
+
+def md_rows(md):
+    """Table rows of summary.md keyed by their id (first cell), as lists of cells."""
+    rows = {}
+    for line in md.splitlines():
+        if line.startswith("| ") and not line.startswith("| id "):
+            cells = [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
+            rows[cells[0]] = cells
+    return rows
+
+
+def html_row(page, row_id):
+    match = re.search(r'<tr id="row-' + re.escape(row_id) + r'">(.*?)</tr>', page)
+    assert match, f"no HTML row {row_id}"
+    return [re.sub(r"<[^>]+>", "", c) for c in re.findall(r"<td[^>]*>(.*?)</td>", match.group(1))]
+
+
+ALL_IDS = list(report.PAPER) + list(report.TRENDS) + list(report.derived_values())
+
+
+# --------------------------------------------------------------------------- the whole report
+def test_every_paper_number_has_a_row_in_both_outputs(built):
+    md, page, _ = built
+    rows = md_rows(md)
+    for key in ALL_IDS:
+        assert key in rows, f"{key} missing from summary.md"
+        assert f'id="row-{key}"' in page, f"{key} missing from index.html"
+    for key, entry in report.PAPER.items():
+        assert rows[key][MD_COLUMNS["paper"]] == entry["printed"]
+        assert html_row(page, key)[MD_COLUMNS["paper"]] == entry["printed"]
+        assert rows[key][MD_COLUMNS["source"]] == entry["source"]
+
+
+def test_paper_table_holds_the_published_numbers():
+    expected = {
+        "specimen.peak_lab": 5.37, "specimen.peak_sim": 5.42, "specimen.r2_pre": 0.994, "specimen.r2_post": 0.957,
+        "resistance.Q0_meas": 8.59, "resistance.B_meas": 17.55, "resistance.C_meas": 30.01,
+        "resistance.Q0_sim": 2.63, "resistance.B_sim": 13.01, "resistance.C_sim": 27.26,
+        "resistance.correlation": 0.925, "table4.A_sleeper": 0.49, "table4.f_subgrade": 8.89,
+        "velocity.peak_ballast": 1.15, "velocity.peak_asphalt": 0.89, "velocity.peak_subgrade": 0.65,
+        "velocity.atten_ballast_asphalt": 22.6, "velocity.atten_asphalt_subgrade": 26.6,
+        "disp.8.ballast": 4.53, "disp.16.ballast": 4.23, "disp.24.ballast": 4.02, "disp.24.asphalt": 2.62,
+        "disp.reduction_ballast_8_16": 6.6, "disp.reduction_ballast_16_24": 4.9,
+        "stress.8.subgrade": 1.64, "stress.16.subgrade": 1.79, "stress.24.ballast": 0.12,
+        "stress.reduction_8_16": 25, "stress.reduction_16_24": 50,
+        "speed.freq_80": 1089, "speed.freq_120": 2669, "speed.freq_160": 3188,
+        "speed.amp_80": 15.21, "speed.amp_120": 17.71, "speed.amp_160": 24.57,
+    }
+    for key, value in expected.items():
+        assert report.PAPER[key]["value"] == pytest.approx(value), key
+    for key, entry in report.PAPER.items():
+        assert entry["source"] and entry["unit"], f"{key}: no section or unit"
+    for trend in report.TRENDS.values():
+        assert all(k in report.PAPER for seq in trend["sequences"] for k in seq)
+
+
+def test_our_numbers_are_converted_to_the_paper_units(built):
+    md, page, _ = built
+    rows = md_rows(md)
+    ours = MD_COLUMNS["ours"]
+    # specimen: mean of the two fixture seeds (5.5 and 4.94 MPa), with spread and count
+    assert rows["specimen.peak_lab"][ours].startswith("5.22 ± ")
+    assert "(n=2)" in rows["specimen.peak_lab"][ours]
+    # thickness: ballast peak_displacement_mm 15.058 -> 1.506 cm
+    assert rows["disp.16.ballast"][ours] == "1.506"
+    # speed, straight from the summary
+    assert rows["speed.freq_80"][ours] == "412.5"
+    assert rows["speed.amp_160"][ours] == "7.93"
+    # difference and percentage
+    assert rows["speed.freq_80"][MD_COLUMNS["Δ (ours - paper)"]] == "-676.5"
+    assert rows["speed.freq_80"][MD_COLUMNS["Δ %"]] == "-62.1 %"
+    # provenance: resolution, seed, YADE version, wall time
+    run = rows["speed.freq_80"][MD_COLUMNS["our run"]]
+    assert "speed/v80kmh" in run and "default" in run and "seed 1" in run and "YADE 2023.02a" in run
+    assert "wall 1210 s" in run
+    assert "seed 1, 2" in rows["specimen.peak_lab"][MD_COLUMNS["our run"]]
+
+
+def test_trend_rows(built):
+    md, _, _ = built
+    rows = md_rows(md)
+    agrees = MD_COLUMNS["trend agrees?"]
+    assert rows["trend.speed_frequency"][agrees] == "yes"
+    assert rows["trend.disp_ballast_thickness"][agrees] == "yes"
+    assert rows["trend.disp_asphalt_thickness"][agrees] == "no"     # the fixture's asphalt rises at 24 cm
+    assert rows["trend.table4_f_depth"][agrees] == "no"             # the fixture's f is the same in every layer
+    # the paper's own numbers do not show its asphalt claim (2.58, 2.48, 2.62 cm)
+    assert "do not show it" in rows["trend.disp_asphalt_thickness"][MD_COLUMNS["quantity"]]
+    assert "does not fall" in rows["trend.disp_asphalt_thickness"][MD_COLUMNS["paper"]]
+
+
+def test_a_missing_result_is_missing_never_a_number(results_tree, tmp_path):
+    shutil.rmtree(results_tree / "speed")
+    md, page = build(results_tree, tmp_path / "report")
+    rows = md_rows(md)
+    speed_rows = [k for k in ALL_IDS if k.startswith(("speed.", "trend.speed", "setup.speed"))]
+    assert len(speed_rows) == 11
+    for key in speed_rows:
+        for cells in (rows[key], html_row(page, key)):
+            for column in ("ours", "Δ (ours - paper)", "Δ %", "our run"):
+                cell = cells[MD_COLUMNS[column]]
+                assert not re.search(r"\d", cell), f"{key} {column}: {cell!r}"
+            assert cells[MD_COLUMNS["ours"]] == "missing"
+    assert "the speed results are missing" in md
+    assert "Fig. 16 (§3.4): missing" in md
+    # the rest is still there
+    assert rows["disp.16.ballast"][MD_COLUMNS["ours"]] == "1.506"
+
+
+def test_an_empty_results_tree_gives_a_report_of_missing_values(tmp_path):
+    empty = tmp_path / "results"
+    empty.mkdir()
+    md, page = build(empty, tmp_path / "report")
+    rows = md_rows(md)
+    for key in ALL_IDS:
+        cell = rows[key][MD_COLUMNS["ours"]]
+        assert cell in ("missing", "not recorded"), f"{key}: {cell!r}"
+    assert "Closed-loop results: missing" in md
+    assert "data:image/png" not in page
+    # the doubtful-figures section still gives the paper's numbers, and says ours are missing
+    assert "4.92 cm per cycle" in md and "Ours: the thickness results are missing" in md
+
+
+def test_figures_are_embedded_and_captioned(built):
+    md, page, _ = built
+    sources = re.findall(r'src="([^"]*)"', page)
+    assert sources and all(s.startswith("data:image/png;base64,") for s in sources)
+    assert not re.search(r"<(link|script)\b", page)
+    assert "http://" not in page and "https://" not in page
+    # every figure file of the tree, plus the five comparison figures drawn by the report
+    assert len(sources) == len(FIGURE_FILES) + 5
+    for rel in FIGURE_FILES:
+        assert f"source: {rel}" in md
+    for fig in ("Fig. 4 (§2.1)", "Fig. 9 (§2.2)", "Figs. 5-9 and Eq. 1", "Figs. 12-14", "Fig. 16 (§3.4)",
+                "Table 4 / Fig. 12", "Figs. 13-14 (§3.2-3.3), drawn by the report"):
+        assert fig in md, fig
+    assert "insitu_curve.csv" in md
+
+
+def test_header_states_the_speed_loads_are_synthesized(built):
+    md, page, _ = built
+    head = md.split("## 1.")[0]
+    assert "SYNTHESIZED" in head and "not measured" in head
+    assert "80 km/h: synthesized" in head
+    assert "SYNTHESIZED" in page.split("<h2>")[0]
+
+
+def test_closed_loop_table(results_tree, tmp_path):
+    md, _ = build(results_tree, tmp_path / "report")
+    loop = md.split("## 3.")[1].split("## 4.")[0]
+    assert "specimen_seed1.json" in loop and "loading-rate dependence of the asphalt mortar" in loop
+    assert "bond_viscosity" in loop and "0.412 (stress_MPa)" in loop and "0.187 (stress_MPa)" in loop
+    assert "resistance_seed1.json" in loop and "offset" in loop and "not named (no --experiment)" in loop
+    shutil.rmtree(results_tree / "loop")
+    md, _ = build(results_tree, tmp_path / "report2")
+    assert "Closed-loop results: missing" in md
+
+
+def test_doubtful_section_inserts_our_numbers(built):
+    md, _, _ = built
+    section = md.split("## 4. Paper figures that look physically doubtful")[1].split("## 5.")[0]
+    assert "4.53/4.23/4.02 cm" in section and "1.64/1.79/1.72 MPa" in section
+    assert "2A = 0.88/0.52/0.32 m/s" in section and "1.15/0.89/0.65 m/s" in section
+    assert "4.92 cm per cycle" in section
+    assert "near y = 4.2 mm" in section
+    assert "thickness/t16cm" in section and "resistance/seed1" in section
+    assert "it changes sign" in section
+    assert "the thickness results are missing" not in section
+
+
+def test_outputs_are_written_atomically(built):
+    out = built[2]
+    assert sorted(os.listdir(out)) == ["index.html", "summary.md"]
+
+
+# --------------------------------------------------------------------------- command line
+def test_bad_results_path_is_a_clear_error(tmp_path, capsys):
+    missing = tmp_path / "no-such-results"
+    assert report.main(["--results", str(missing), "--out", str(tmp_path / "report")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and str(missing) in err and "no such results folder" in err
+    assert not (tmp_path / "report").exists()
+
+
+def test_module_entry_point(results_tree, tmp_path):
+    out = tmp_path / "report"
+    ok = subprocess.run([sys.executable, "-m", "analysis.report", "--results", str(results_tree), "--out", str(out),
+                         "--json"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0, ok.stderr
+    assert '"index_html"' in ok.stdout and (out / "index.html").exists()
+    bad = subprocess.run([sys.executable, "-m", "analysis.report", "--results", str(tmp_path / "nope"), "--out",
+                          str(out)], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert bad.returncode != 0 and "error:" in bad.stderr and "nope" in bad.stderr
+
+
+def test_register_cli_adds_the_report_subcommand(results_tree, tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    subparsers = parser.add_subparsers(dest="command")
+    report.register_cli(subparsers)
+    args = parser.parse_args(["report", "--results", str(results_tree), "--out", str(tmp_path / "r"), "--json"])
+    assert args.func(args) == 0
+    assert (tmp_path / "r" / "summary.md").exists()
+    assert '"summary_md"' in capsys.readouterr().out
+
+
+def test_never_imports_yade():
+    assert "yade" not in sys.modules
+    with open(report.__file__, encoding="utf-8") as stream:
+        assert not re.search(r"^\s*(import|from)\s+yade", stream.read(), re.M)
+
+
+# --------------------------------------------------------------------------- pure functions
+def test_trend_holds():
+    assert report.trend_holds([[3, 2, 1]], "decreasing") is True
+    assert report.trend_holds([[3, 2, 1], [1, 2, 0]], "decreasing") is False
+    assert report.trend_holds([[1, 2, 3]], "increasing") is True
+    assert report.trend_holds([[1.64, 1.79, 1.72]], "flat") is True
+    assert report.trend_holds([[1.0, 1.5]], "flat") is False
+    assert report.trend_holds([[1.0, None]], "decreasing") is None
+
+
+def test_difference_and_formatting():
+    assert report.difference(None, 5.0) == (None, None)
+    d, pct = report.difference(5.5, 5.0)
+    assert d == pytest.approx(0.5) and pct == pytest.approx(10.0)
+    assert report.difference(1.0, 0.0)[1] is None
+    assert report.fmt(None) == "missing"
+    assert report.fmt(88217.0) == "88217" and report.fmt(5.37) == "5.37" and report.fmt(0.0609) == "0.0609"
+    assert report.finite(float("nan")) is None and report.finite(None) is None and report.finite(True) is None
+    assert report.finite("3.5") == 3.5
+
+
+def test_numbers_derived_from_the_paper_fits():
+    derived = report.derived_values()
+    assert derived["derived.meas_fit_peak"]["value"] == pytest.approx(24.42, abs=0.01)
+    assert derived["derived.meas_fit_peak_y"]["value"] == pytest.approx(2.705, abs=0.002)
+    assert derived["derived.sim_fit_peak"]["value"] == pytest.approx(29.08, abs=0.01)
+    assert derived["derived.lab_strain_at_peak"]["value"] == pytest.approx(0.0609, abs=1e-4)
+    assert derived["derived.lab_secant_modulus"]["value"] == pytest.approx(88.2, abs=0.1)
+    assert derived["derived.atten_printed_asphalt_subgrade"]["value"] == pytest.approx(27.0, abs=0.05)
+    assert derived["derived.sleeper_drift_per_cycle"]["value"] == pytest.approx(4.92, abs=0.01)
+    assert derived["derived.fitted_peak_ballast"]["value"] == pytest.approx(0.88)
+    # the 0.925 correlation of the two Eq. 1 fits: only up to ~4.2 mm (calibration/resistance/README.md)
+    assert report.fits_agreement(4.0)["pearson_r"] == pytest.approx(0.939, abs=1e-3)
+    assert report.fits_agreement(6.0)["pearson_r"] == pytest.approx(0.640, abs=1e-3)
+    assert report.y_max_for_correlation(0.925) == pytest.approx(4.2, abs=0.05)
+    assert report.y_max_for_correlation(0.925, squared=True) == pytest.approx(3.55, abs=0.1)
