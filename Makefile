@@ -8,6 +8,8 @@ SHELL := /bin/bash
 PY := /usr/bin/python3
 YADE := yade -n -x
 JOBS ?= 2
+# Where the sweeps run: local (yade-batch here) or slurm (a SLURM job array per table; docs/cluster.md).
+ENGINE ?= local
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest
 RESULTS := results
 
@@ -15,6 +17,7 @@ RESULTS := results
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
+	@echo "make study ENGINE=slurm  the same on a SLURM cluster (docs/cluster.md)"
 	@echo "make test                the test suite (smoke resolution)"
 	@echo "make specimen            uniaxial compression of the asphalt specimen (default resolution)"
 	@echo "make resistance          longitudinal ballast resistance of a sleeper (default resolution)"
@@ -56,7 +59,7 @@ SPECIMEN_KEYS := peak_stress_MPa strain_at_peak r2_pre_peak r2_post_peak secant_
 	n_fine n_coarse wall_time_s steps inertial_number_at_peak particle_steps_per_s
 specimen: deps
 	$(PY) -m lib.sweep yade_scripts/specimen.table yade_scripts/specimen.py --experiment specimen \
-	    --results $(RESULTS) --jobs $(JOBS) resolution="'default'"
+	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
 	$(PY) -m analysis aggregate $(RESULTS)/specimen --runs seed1 seed2 seed3 seed4 --keys $(SPECIMEN_KEYS) \
 	    --out $(RESULTS)/specimen/summary.json
 
@@ -64,20 +67,20 @@ RESISTANCE_KEYS := Q0_kN B Z C N r2_fit r2_vs_measured rmse_vs_measured_kN peak_
 	n_ballast n_asphalt n_subgrade wall_time_s particle_steps_per_s
 resistance: deps
 	$(PY) -m lib.sweep yade_scripts/resistance.table yade_scripts/resistance.py --experiment resistance \
-	    --results $(RESULTS) --jobs $(JOBS) resolution="'default'"
+	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
 	$(PY) -m analysis aggregate $(RESULTS)/resistance --runs seed1 --keys $(RESISTANCE_KEYS) \
 	    --out $(RESULTS)/resistance/summary.json
 
 # The sweeps run as parallel single-thread yade jobs; a failed row fails the target.
 thickness: deps
 	$(PY) -m lib.sweep yade_scripts/thickness.table yade_scripts/track.py --experiment thickness \
-	    --results $(RESULTS) --jobs $(JOBS) resolution="'default'" experiment="'thickness'"
+	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'thickness'"
 	$(PY) -m analysis summarize-thickness $(RESULTS)/thickness --runs t8cm t16cm t24cm \
 	    --out $(RESULTS)/thickness/summary.json
 
 speed: deps
 	$(PY) -m lib.sweep yade_scripts/speed.table yade_scripts/track.py --experiment speed \
-	    --results $(RESULTS) --jobs $(JOBS) resolution="'default'" experiment="'speed'"
+	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'speed'"
 	$(PY) -m analysis summarize-speed $(RESULTS)/speed --runs v80kmh v120kmh v160kmh \
 	    --out $(RESULTS)/speed/summary.json
 

@@ -1,15 +1,37 @@
-"""Run a yade-batch table and check that every row produced a whole result folder.
+"""Run a yade-batch table, on this machine or as a SLURM job array, and check every row's result folder.
 
 yade-batch exits 0 even when jobs fail, so a sweep is only done when each row's
-``results/<experiment>/<description>/summary.json`` exists. Rows that failed are
-named with the end of their logs, and the command exits non-zero.
+``results/<experiment>/<description>/summary.json`` exists and parses (the run
+folders are written whole or not at all, ``lib/results.py``). This check is the
+same for both engines. Rows that failed are named with the end of their logs, and
+the command exits non-zero.
 
-    /usr/bin/python3 -m lib.sweep TABLE SCRIPT --experiment NAME [--results DIR] [--jobs N] [-- name=value ...]
+    /usr/bin/python3 -m lib.sweep TABLE SCRIPT --experiment NAME [--results DIR] [--jobs N]
+        [--engine local|slurm] [--rows all|missing] [--sbatch-args "..."] [name=value ...]
+
+Engines:
+
+* ``local`` (default): ``yade-batch -j JOBS --job-threads 1`` on this machine.
+* ``slurm``: the table as a SLURM job array, one task per row running
+  ``yade -n -x SCRIPT name=value ...`` on one CPU (``lib/slurm.py``); the sweep
+  waits for the array, then checks the rows. Extra sbatch options (partition,
+  account, time limit, ...) come from ``$SWEEP_SBATCH_ARGS`` and ``--sbatch-args``.
+  ``--jobs`` does not apply: SLURM decides how many tasks run at once.
+
+Rows: ``--rows all`` runs every row (stale results are removed first); ``--rows
+missing`` runs only the rows not yet done, a row being done when its summary.json
+parses and its params.json records the row's parameter values. The default is
+``all`` for local (as before) and ``missing`` for slurm, so rerunning a cluster
+sweep after a failure or a time limit submits only what is missing; ``$SWEEP_ROWS``
+sets the default for both.
 
 Extra ``name=value`` words are appended to every row as table columns (e.g.
-``resolution='smoke'``). Logs go to ``<results>/<experiment>/logs/``.
+``resolution='smoke'``). Logs go to ``<results>/<experiment>/logs/<description>.log``
+on both engines.
 """
 import argparse
+import ast
+import json
 import os
 import shlex
 import subprocess
@@ -17,6 +39,10 @@ import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ENGINES = ("local", "slurm")
+ROWS = ("all", "missing")
+# Columns that are not script parameters, or whose value in params.json is not the cell's.
+NOT_COMPARED = ("description", "results_dir", "run_name")
 
 
 def read_table(path):
@@ -55,40 +81,158 @@ def with_extra(header, body, extra):
     return header, body
 
 
-def run(table, script, experiment, results, jobs=2, extra=(), only=None):
-    """Run the table (or the rows named in ``only``); return the descriptions that failed."""
+def resolve_repeats(header, body):
+    """yade-batch's ``=`` cells (the value of the row above) made explicit, so that any subset of rows stands alone."""
+    body = [list(r) for r in body]
+    for i, row in enumerate(body):
+        for j, cell in enumerate(row):
+            if cell == "=":
+                if i == 0:
+                    raise SystemExit(f"sweep: column {header[j]!r}: '=' in the first row repeats nothing")
+                row[j] = body[i - 1][j]
+    return body
+
+
+def _load_json(path):
+    try:
+        with open(path) as stream:
+            return json.load(stream)
+    except (OSError, ValueError):
+        return None
+
+
+def row_problem(results, experiment, header, row, compare_params=False):
+    """Why the row's result folder does not count as done (None if it does).
+
+    The folder must hold a summary.json that parses to a JSON object. With
+    ``compare_params`` its params.json (if the script wrote one) must also record
+    the row's value of every table column, so that a result of other parameters
+    (another resolution, say) is not taken for this row's.
+    """
+    folder = os.path.join(results, experiment, row[header.index("description")])
+    summary_path = os.path.join(folder, "summary.json")
+    if not os.path.exists(summary_path):
+        return "no summary.json"
+    if not isinstance(_load_json(summary_path), dict):
+        return "summary.json does not parse as a JSON object"
+    if not compare_params:
+        return None
+    params_path = os.path.join(folder, "params.json")
+    if not os.path.exists(params_path):
+        return None
+    recorded = _load_json(params_path)
+    recorded = recorded.get("parameters") if isinstance(recorded, dict) else None
+    if not isinstance(recorded, dict):
+        return "params.json does not parse or has no 'parameters'"
+    for name, cell in zip(header, row):
+        if name in NOT_COMPARED or name.startswith("!") or cell == "*":
+            continue
+        try:
+            wanted = json.loads(json.dumps(ast.literal_eval(cell)))  # tuples as JSON lists, like params.json
+        except (ValueError, SyntaxError, TypeError):
+            return f"cell {name}={cell} cannot be compared with params.json"
+        if name not in recorded or recorded[name] != wanted:
+            return f"params.json has {name}={recorded.get(name, '(absent)')!r}, the row {cell}"
+    return None
+
+
+def prepare(table, results, extra=()):
+    """The table as run: extra columns, ``=`` resolved, ``results_dir`` set to the absolute results folder."""
     header, body = with_extra(*read_table(table), extra)
-    results = os.path.abspath(results)
     if "results_dir" in header:
         raise SystemExit("sweep: the table must not set results_dir (the sweep sets it)")
+    body = resolve_repeats(header, body)
     header.append("results_dir")
     for r in body:
         r.append(repr(results))
+    return header, body
+
+
+def report(results, experiment, header, body, indices, details=None):
+    """Check the rows ``indices`` after a run; print each failed one with its log tails; return their descriptions."""
     d = header.index("description")
-    if only is not None:
-        body = [r for r in body if r[d] in only]
     logs = os.path.join(results, experiment, "logs")
-    os.makedirs(logs, exist_ok=True)
+    failed = []
+    for i in indices:
+        problem = row_problem(results, experiment, header, body[i])
+        if problem is None:
+            continue
+        name = body[i][d]
+        failed.append(name)
+        log = os.path.join(logs, f"{name}.log")
+        tail = open(log, errors="replace").read()[-1500:] if os.path.exists(log) else "(no log)"
+        extra = ""
+        if details and i in details:
+            job, state, code = details[i]
+            extra = f" (SLURM job {job}_{i}: {state}, exit code {code})"
+            out = os.path.join(logs, f"slurm-{job}_{i}.out")
+            if os.path.exists(out) and os.path.getsize(out):
+                tail += f"\n--- SLURM output {out}:\n" + open(out, errors="replace").read()[-800:]
+        sys.stderr.write(f"sweep: row {name!r} FAILED: {problem}{extra}; log {log}:\n{tail}\n")
+    return failed
+
+
+def run_local(header, body, indices, script, logs, jobs):
+    """yade-batch on the rows ``indices`` (its exit status says nothing: the caller checks the rows)."""
     with tempfile.NamedTemporaryFile("w", suffix=".table", delete=False, dir=logs) as stream:
         stream.write(" ".join(header) + "\n")
-        for r in body:
-            stream.write(" ".join(r) + "\n")
+        for i in indices:
+            stream.write(" ".join(body[i]) + "\n")
         full = stream.name
-    for r in body:  # a stale folder from an earlier run must not pass for this one
-        summary = os.path.join(results, experiment, r[d], "summary.json")
-        if os.path.exists(summary):
-            os.unlink(summary)
     cmd = ["yade-batch", "-j", str(jobs), "--job-threads", "1", "--log", os.path.join(logs, "@.log"), full,
            os.path.join(ROOT, script)]
     print("sweep:", " ".join(shlex.quote(c) for c in cmd), flush=True)
-    subprocess.run(cmd, cwd=logs, stdout=subprocess.DEVNULL, check=False)
-    os.unlink(full)
-    failed = [r[d] for r in body if not os.path.exists(os.path.join(results, experiment, r[d], "summary.json"))]
-    for name in failed:
-        log = os.path.join(logs, f"{name}.log")
-        tail = open(log).read()[-1500:] if os.path.exists(log) else "(no log)"
-        sys.stderr.write(f"sweep: row {name!r} FAILED; log {log}:\n{tail}\n")
-    return failed
+    try:
+        subprocess.run(cmd, cwd=logs, stdout=subprocess.DEVNULL, check=False)
+    finally:
+        os.unlink(full)
+
+
+def run(table, script, experiment, results, jobs=2, extra=(), only=None, engine="local", rows=None,
+        sbatch_args=(), poll_s=10.0, yade="yade", array_limit=None):
+    """Run the table (or the rows named in ``only``); return the descriptions that failed.
+
+    ``rows`` is ``"all"`` or ``"missing"`` (default: ``$SWEEP_ROWS``, else ``all`` for
+    the local engine and ``missing`` for slurm); see the module docstring.
+    """
+    if engine not in ENGINES:
+        raise SystemExit(f"sweep: unknown engine {engine!r}; known: {', '.join(ENGINES)}")
+    rows = rows or os.environ.get("SWEEP_ROWS") or ("missing" if engine == "slurm" else "all")
+    if rows not in ROWS:
+        raise SystemExit(f"sweep: --rows must be one of {', '.join(ROWS)}, got {rows!r}")
+    results = os.path.abspath(results)
+    header, body = prepare(table, results, extra)
+    d = header.index("description")
+    indices = [i for i, r in enumerate(body) if only is None or r[d] in only]
+    if engine == "slurm":  # refuse a table the engine cannot pass on before anything is removed or submitted
+        from lib import slurm
+
+        for i in indices:
+            slurm.row_words(header, body[i])
+            slurm.row_threads(header, body[i])
+    if rows == "missing":
+        done = [i for i in indices if row_problem(results, experiment, header, body[i], compare_params=True) is None]
+        if done:
+            print(f"sweep: {len(done)} of {len(indices)} row(s) already done, skipped: "
+                  f"{', '.join(body[i][d] for i in done)}", flush=True)
+        indices = [i for i in indices if i not in done]
+        if not indices:
+            print("sweep: nothing to run", flush=True)
+            return []
+    logs = os.path.join(results, experiment, "logs")
+    os.makedirs(logs, exist_ok=True)
+    for i in indices:  # a stale folder from an earlier run must not pass for this one
+        summary = os.path.join(results, experiment, body[i][d], "summary.json")
+        if os.path.exists(summary):
+            os.unlink(summary)
+    details = None
+    if engine == "local":
+        run_local(header, body, indices, script, logs, jobs)
+    else:
+        details = slurm.run_rows(header, body, indices, os.path.join(ROOT, script), logs,
+                                 job_name=f"sweep-{experiment}", yade=yade, extra=tuple(sbatch_args), poll_s=poll_s,
+                                 limit=array_limit)
+    return report(results, experiment, header, body, indices, details)
 
 
 def main(argv=None):
@@ -97,10 +241,39 @@ def main(argv=None):
     parser.add_argument("script")
     parser.add_argument("--experiment", required=True)
     parser.add_argument("--results", default=os.path.join(ROOT, "results"))
-    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--jobs", type=int, default=2, help="parallel yade jobs (local engine)")
+    parser.add_argument("--engine", choices=ENGINES, default="local")
+    parser.add_argument("--rows", choices=ROWS, default=None,
+                        help="all rows, or only those without a valid result (default: $SWEEP_ROWS, else all for "
+                             "local, missing for slurm)")
+    parser.add_argument("--sbatch-args", default="",
+                        help="extra sbatch options, e.g. \"--partition=short --account=proj --time=01:00:00\" "
+                             "(after those of $SWEEP_SBATCH_ARGS)")
+    parser.add_argument("--poll", type=float, default=float(os.environ.get("SWEEP_POLL_S", 10)),
+                        help="seconds between squeue polls (slurm engine; default $SWEEP_POLL_S or 10)")
+    parser.add_argument("--yade", default=os.environ.get("SWEEP_YADE", "yade"),
+                        help="yade command on the compute nodes (slurm engine; default $SWEEP_YADE or yade)")
+    parser.add_argument("--array-limit", type=int, default=int(os.environ.get("SWEEP_ARRAY_LIMIT", 0)) or None,
+                        help="at most this many array tasks at once (slurm engine; sbatch --array=...%%N; "
+                             "default $SWEEP_ARRAY_LIMIT, else no limit)")
     parser.add_argument("extra", nargs="*", help="name=value added to every row")
+    argv = list(sys.argv[1:] if argv is None else argv)
+    for i, word in enumerate(argv[:-1]):  # "--sbatch-args --partition=x" would read as a missing value
+        if word == "--sbatch-args":
+            argv[i:i + 2] = [f"--sbatch-args={argv[i + 1]}"]
+            break
     args = parser.parse_intermixed_args(argv)
-    failed = run(args.table, args.script, args.experiment, args.results, args.jobs, args.extra)
+    sbatch_args = ()
+    if args.engine == "slurm":
+        from lib import slurm
+
+        sbatch_args = slurm.sbatch_args(args.sbatch_args)
+    try:
+        failed = run(args.table, args.script, args.experiment, args.results, args.jobs, args.extra,
+                     engine=args.engine, rows=args.rows, sbatch_args=sbatch_args, poll_s=args.poll, yade=args.yade,
+                     array_limit=args.array_limit)
+    except KeyboardInterrupt:
+        raise SystemExit("sweep: interrupted") from None
     if failed:
         raise SystemExit(f"sweep: {len(failed)} row(s) failed: {', '.join(failed)}")
     print(f"sweep: all rows of {args.table} done")
