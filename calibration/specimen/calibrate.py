@@ -25,7 +25,6 @@ import json
 import math
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -36,6 +35,7 @@ sys.path.insert(0, ROOT)
 
 from analysis import io  # noqa: E402
 from calibration.specimen import lab_curve  # noqa: E402
+from lib import sweep  # noqa: E402
 
 MODULI = ("mortar_young_Pa", "aggregate_young_Pa", "platen_young_Pa")
 STRENGTHS = ("mortar_bond_normal_Pa", "mortar_bond_shear_Pa", "film_bond_normal_Pa", "film_bond_shear_Pa")
@@ -50,30 +50,24 @@ def lab_targets():
     return {"peak_stress_MPa": peak, "secant_modulus_at_half_peak_MPa": 0.5 * peak / half_strain}
 
 
-def run_batch(cal, seeds, resolution, results, tag):
-    """Run one specimen per seed with calibration values ``cal``; return their summaries."""
+def run_batch(cal, seeds, resolution, results, tag, engine="local"):
+    """Run one specimen per seed with calibration values ``cal`` through the sweep runner; return their summaries.
+
+    The same runner as every make target (lib/sweep.py): ``engine`` is ``local``
+    (yade-batch here) or ``slurm`` (a job array), with the same check of every row.
+    """
     with tempfile.TemporaryDirectory() as work:
         table = os.path.join(work, "calibrate.table")
         with open(table, "w") as stream:
-            stream.write("description seed resolution results_dir calibration_overrides\n")
+            stream.write("description seed resolution calibration_overrides\n")
             for seed in seeds:
-                stream.write(f"{tag}-s{seed} {seed} {resolution!r} {results!r} {json.dumps(cal).replace(' ', '')}\n")
-        cmd = ["yade-batch", "-j", str(min(2, len(seeds))), "--job-threads", "1", "--log",
-               os.path.join(work, "specimen.@.log"), table, os.path.join(ROOT, "yade_scripts", "specimen.py")]
-        out = subprocess.run(cmd, capture_output=True, text=True, cwd=work)
-        summaries, failed = [], []
-        for seed in seeds:
-            path = os.path.join(results, "specimen", f"{tag}-s{seed}", "summary.json")
-            if os.path.exists(path):
-                summaries.append(io.read_json(path))
-            else:
-                log = os.path.join(work, f"specimen.{tag}-s{seed}.log")
-                failed.append((seed, open(log).read()[-2000:] if os.path.exists(log) else out.stdout[-2000:]))
+                stream.write(f"{tag}-s{seed} {seed} {resolution!r} {json.dumps(cal).replace(' ', '')}\n")
+        failed = sweep.run(table, "yade_scripts/specimen.py", "specimen", results, jobs=min(2, len(seeds)),
+                           engine=engine, rows="all")
         if failed:
-            for seed, text in failed:
-                sys.stderr.write(f"--- job seed {seed} failed; end of its log:\n{text}\n")
-            raise SystemExit(f"calibrate: {len(failed)} of {len(seeds)} specimen runs failed (yade-batch exits 0 anyway)")
-    return summaries
+            raise SystemExit(f"calibrate: {len(failed)} of {len(seeds)} specimen runs failed: {', '.join(failed)} "
+                             f"(logs in {os.path.join(results, 'specimen', 'logs')})")
+    return [io.read_json(os.path.join(results, "specimen", f"{tag}-s{seed}", "summary.json")) for seed in seeds]
 
 
 def k_total(start, cal):
@@ -90,6 +84,8 @@ def main(argv=None):
                         help="relative, on the peak and on the modulus (the issue asks the peak within 3 %)")
     parser.add_argument("--ductility", type=float, help="bond ductility to start from (default: the file's)")
     parser.add_argument("--results", default=os.path.join(ROOT, "results", "calibration"))
+    parser.add_argument("--engine", default=os.environ.get("ENGINE", "local"), choices=("local", "slurm"),
+                        help="where the runs go: yade-batch here, or a SLURM job array (docs/cluster.md)")
     parser.add_argument("--start", default=PARAMETERS, help="parameter file to start from")
     parser.add_argument("--output", default=PARAMETERS, help="where to write the calibrated parameters")
     args = parser.parse_args(argv)
@@ -101,7 +97,7 @@ def main(argv=None):
     target = lab_targets()
     history = []
     for it in range(args.iterations):
-        summaries = run_batch(cal, args.seeds, args.resolution, os.path.abspath(args.results), f"it{it}")
+        summaries = run_batch(cal, args.seeds, args.resolution, os.path.abspath(args.results), f"it{it}", args.engine)
         sim = {key: statistics.mean(s[key] for s in summaries) for key in target}
         history.append({"iteration": it, **sim, "bond_ductility": cal["bond_ductility"], "scale_k": k_total(start, cal),
                         "seeds": args.seeds})
