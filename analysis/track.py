@@ -17,7 +17,7 @@ shape, which follows the downward load, is <= 0 for A > 0. Units: s, Hz, m/s,
 m/s^2; spectra in g = 9.80665 m/s^2.
 """
 import numpy as np
-from scipy import fft, optimize, signal
+from scipy import fft, interpolate, optimize, signal
 
 from analysis.io import AnalysisInputError, checked_pair, read_columns
 from analysis.stress_strain import r_squared
@@ -438,13 +438,22 @@ def layer_summary(series, layers, frequency_hz=None):
     return out
 
 
+def uniform_resample(time_s, values):
+    """Linear interpolation (scipy) onto an even grid at the median sample step (s) over the same span."""
+    t = np.asarray(time_s, float)
+    v = np.asarray(values, float)
+    step = float(np.median(np.diff(t)))
+    grid = t[0] + step * np.arange(int(np.floor((t[-1] - t[0]) / step)) + 1)
+    return grid, interpolate.interp1d(t, v)(grid)
+
+
 def ballast_spectrum_peak(series, fmin_hz=20.0, fmax_hz=5000.0):
     """Peak of the ballast acceleration spectrum of a track run (Figure 16): frequency (Hz) and amplitude (g).
 
     ``fmin_hz`` leaves out the quasi-static sleeper-passing content below it.
     """
-    freqs, amps = acceleration_spectrum(series["time_s"].to_numpy(float),
-                                        series["ballast_acceleration_m_s2"].to_numpy(float), fmax_hz=fmax_hz)
+    t, a = uniform_resample(series["time_s"].to_numpy(float), series["ballast_acceleration_m_s2"].to_numpy(float))
+    freqs, amps = acceleration_spectrum(t, a, fmax_hz=fmax_hz)
     peak = spectral_peak(freqs, amps, fmin_hz=fmin_hz, fmax_hz=fmax_hz)
     return {"peak_frequency_hz": peak["peak_frequency_hz"], "peak_acceleration_g": peak["peak_amplitude_g"]}
 

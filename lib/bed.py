@@ -402,6 +402,13 @@ def set_absorbing(on):
         engine.dead = not on
 
 
+def fix_timestep(dt):
+    """Hold dt fixed (s): the GlobalStiffnessTimeStepper is switched off."""
+    stepper = next(e for e in O.engines if getattr(e, "label", "") == "timestepper")
+    stepper.dead = True
+    O.dt = dt
+
+
 def integrator():
     """The bed's NewtonIntegrator."""
     return next(e for e in O.engines if getattr(e, "label", "") == "newton")

@@ -213,3 +213,15 @@ def test_table4_velocity_drifts_a_over_f_per_cycle():
     integral = np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(t))    # trapezoid
     assert integral == pytest.approx(-table4.drift_per_cycle_m(a, f), rel=1e-6)
     assert table4.displacement(a, f, 1.0 / f) == pytest.approx(integral, rel=1e-6)
+
+
+def test_uniform_resample_keeps_a_tone_on_an_uneven_grid():
+    # a 700 Hz tone sampled at jittered times (the sampler's period follows dt) comes back on an even grid
+    rng = np.random.default_rng(4)
+    t = np.cumsum(rng.uniform(0.9e-4, 1.1e-4, 3000))
+    grid, v = tr.uniform_resample(t, 2.0 * np.sin(2 * np.pi * 700.0 * t))
+    assert np.allclose(np.diff(grid), np.diff(grid)[0])
+    freqs, amps = tr.acceleration_spectrum(grid, v)
+    peak = tr.spectral_peak(freqs, amps)
+    assert peak["peak_frequency_hz"] == pytest.approx(700.0, rel=0.01)
+    assert peak["peak_amplitude_g"] == pytest.approx(2.0 / 9.80665, rel=0.02)

@@ -157,6 +157,9 @@ bed.set_absorbing(True)
 sleeper_id = model["middle_sleeper"]
 regions = monitors.track_regions(model, p["monitor_radius_m"])
 slice_factor = model["thickness_m"] / p["load_length_m"]  # whole-load kN -> slice N is 1e3 * this
+# A fixed dt (the stepper's, with a margin for contacts that stiffen under load), so that the
+# monitors sample at an even period: the spectrum needs it.
+bed.fix_timestep(0.9 * O.dt)
 sample_steps = max(1, int(round(p["sample_period_s"] / O.dt)))
 duration = float(load_t[-1])
 t0 = O.time
