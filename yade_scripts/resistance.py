@@ -15,8 +15,9 @@ dead load of the rails and fastenings on every sleeper (two 60 kg/m rails over
 the plane model can mobilise.
 
 The paper pushes at 1 mm/s. That is ~6 s of simulated time; ``push_speed_m_s``
-defaults to a faster push that `make resistance-rate-check` compares with the
-slower one (the study reports the difference).
+defaults to a 20x faster push (still quasi-static: Cundall damping 0.3, the
+absorbing bands off). That the faster push gives the same curve within 2 % is
+not shown yet; run ``push_speed_m_s=0.001`` to compare.
 
 Run:   yade -n -x yade_scripts/resistance.py [name=value ...]
 Writes results/resistance/<run>/{series.csv, params.json, summary.json, resistance.png[, vtk/]}.
