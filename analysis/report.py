@@ -1022,6 +1022,20 @@ def read_loop(tree):
                          "switch": MISSING, "rmse_before": None, "rmse_after": None, "r2_before": None,
                          "r2_after": None, "n_points": None, "y_column": ""})
             continue
+        if "error_before" in data:
+            # a closed-loop record (calibration/loop.py): the model's own error before and after the switch
+            before, after = data.get("error_before") or {}, data.get("error_after") or {}
+            switch = data.get("switch")
+            rows.append({
+                "file": name, "experiment": data.get("experiment") or MISSING,
+                "effect": str(data.get("effect")) if data.get("effect") is not None else MISSING,
+                "mechanism": str(data.get("mechanism") or MISSING),
+                "switch": f"{switch}={data.get('switch_value')} (model rerun)" if switch else "none",
+                "rmse_before": finite(before.get("rmse_kN")), "rmse_after": finite(after.get("rmse_kN")),
+                "r2_before": finite(before.get("r2")), "r2_after": finite(after.get("r2")),
+                "n_points": None, "y_column": "resistance_kN",
+            })
+            continue
         mech = data.get("mechanism") if isinstance(data.get("mechanism"), dict) else None
         rows.append({
             "file": name, "experiment": data.get("experiment") or "not given (no --experiment)",
@@ -1613,6 +1627,10 @@ def build_document(results_dir, with_figures=True):
         blocks.append(("p", f"Closed-loop results: {MISSING} (no results/loop/*.json; make them with "
                             f"/usr/bin/python3 -m analysis residual ... --experiment E --json results/loop/NAME.json)."))
     else:
+        blocks.append(("p", "A row marked \"model rerun\" (make loop, calibration/loop.py) gives the model's own error "
+                            "against the measured curve before and after the switch was turned on and the model run "
+                            "again. The other rows are analysis residual outputs: there \"rmse after\" is what the "
+                            "fitted effect itself would leave, a statistical correction, not a model result."))
         blocks.append(("table", loop[0], loop[1]))
 
     blocks.append(("h2", "4. Paper figures that look physically doubtful"))

@@ -3,6 +3,7 @@
 The fixture holds made-up numbers (see its README.md); the tests add tiny PNG files where the
 study writes its figures. No yade, no simulation: each test takes about a second.
 """
+import json
 import argparse
 import os
 import re
@@ -315,3 +316,14 @@ def test_numbers_derived_from_the_paper_fits():
     assert report.fits_agreement(6.0)["pearson_r"] == pytest.approx(0.640, abs=1e-3)
     assert report.y_max_for_correlation(0.925) == pytest.approx(4.2, abs=0.05)
     assert report.y_max_for_correlation(0.925, squared=True) == pytest.approx(3.55, abs=0.1)
+
+
+def test_closed_loop_record_shows_the_model_error_before_and_after(results_tree, tmp_path):
+    # the record calibration/loop.py writes (fixture numbers): the model rerun with the switch on
+    record = {"experiment": "resistance", "effect": "offset", "mechanism": "out-of-plane resistance",
+              "switch": "rail_panel_load_kN", "switch_value": 0.9,
+              "error_before": {"rmse_kN": 19.25, "r2": -49.2}, "error_after": {"rmse_kN": 18.4, "r2": -44.9}}
+    (results_tree / "loop" / "resistance.json").write_text(json.dumps(record))
+    md, _ = build(results_tree, tmp_path / "report")
+    row = [ln for ln in md.split("## 3.")[1].splitlines() if ln.startswith("| resistance.json")][0]
+    assert "rail_panel_load_kN=0.9 (model rerun)" in row and "19.25" in row and "18.4" in row
