@@ -36,6 +36,7 @@ readParamsFromTable(
 from yade.params import table
 
 import numpy as np
+from yade.wrapper import Sphere
 import pandas as pd
 
 from analysis.figures import bed_figure
@@ -90,12 +91,18 @@ clumps = [particles[particles["owner"] == i][["x_m", "y_m", "radius_m"]].to_nump
           for i in model["ids"]["ballast"]]
 sizes = np.array([shapes.feret_widths(c)[0] for c in clumps])
 areas = np.array([shapes.union_area(c) for c in clumps])
+# Overlaps from the positions (a scene loaded from the cache has no geometry until it steps):
+# r1 + r2 - distance over the smaller radius, for every sphere-sphere contact.
 overlaps = []
 for inter in O.interactions:
-    g = inter.geom
-    if hasattr(g, "penetrationDepth") and g.refR1 > 0 and g.refR2 > 0 and math.isfinite(g.penetrationDepth):
-        overlaps.append(g.penetrationDepth / min(g.refR1, g.refR2))
-overlaps = np.array(overlaps) if overlaps else np.zeros(1)
+    b1, b2 = O.bodies[inter.id1], O.bodies[inter.id2]
+    if inter.isReal and isinstance(b1.shape, Sphere) and isinstance(b2.shape, Sphere):
+        r1, r2 = b1.shape.radius, b2.shape.radius
+        overlaps.append((r1 + r2 - (b1.state.pos - b2.state.pos).norm()) / min(r1, r2))
+if not overlaps:
+    print("bed: no sphere contacts found: the bed is not settled", file=sys.stderr)
+    sys.exit(3)
+overlaps = np.array(overlaps)
 report = {
     "run": run_name, "resolution": p["resolution"], "seed": p["seed"], "from_cache": model["from_cache"],
     "length_m": model["length_m"], "out_of_plane_thickness_m": model["thickness_m"],
