@@ -30,9 +30,15 @@ the mean contact pressure on its base, the vertical contact force over
 (bottom width x t). Sampling every ``sample_period_s`` (default 1e-4 s, so the
 spectrum reaches 5 kHz).
 
-Dynamics: no Cundall local damping (``local_damping=0``: it distorts dynamic
-response and spectra); the energy leaves through the absorbing bands and
-friction.
+Damping: the paper's PFC model damps its contacts viscously at 0.5 of critical
+(Table 3, dp_nratio = dp_sratio = 0.5). YADE's bonded CohFrict law has no
+viscous contact damping, so Cundall's local damping stands in for it
+(``local_damping=0.3``). It is not the same thing (non-viscous, it also damps
+rigid-body motion and shapes the spectra), but without any damping the plane
+ballast fluidises under the 370 kPa load: at default resolution the sleeper
+sank 13-20 cm over three Eq. 2 cycles (local_damping=0, measured), while with
+0.3 it goes down and back (smoke: 7 mm down and 2 mm back in the first cycle).
+Energy also leaves through the absorbing bands and friction.
 
 Run:   yade -n -x yade_scripts/track.py [name=value ...]
 Writes results/<experiment>/<run>/{series.csv, params.json, summary.json, track.png}.
@@ -58,7 +64,7 @@ readParamsFromTable(
     load_length_m=1.0,  # sleeper length the load is spread over (paper's unit thickness)
     sample_period_s=1e-4,  # monitoring period (1e-4 s: spectrum to 5 kHz)
     monitor_radius_m=0.08,  # measurement circles
-    local_damping=0.0,  # Cundall non-viscous damping (0 for dynamics)
+    local_damping=0.3,  # Cundall damping, the stand-in for the paper's viscous contact damping (see above)
     settle_unbalanced=0.01,  # settling ends below this unbalanced-force ratio ...
     settle_velocity_m_s=2e-3,  # ... or once the rms particle velocity is below this
     settle_max_steps=400000,
