@@ -61,7 +61,7 @@ from yade.wrapper import (
     Sphere,
 )
 
-from lib import bonds, gradation, packing, runner, shapes
+from lib import bonds, gradation, packing, results, runner, shapes
 
 SLEEPER_SPACING_M = 0.67
 BURIED_DEPTH_M = 0.185
@@ -203,13 +203,15 @@ def build(p, bed_cal, asphalt_cal, rng, cache_dir):
         calibration/bed/parameters.json and calibration/specimen/parameters.json values.
     rng : numpy.random.Generator
     cache_dir : str
-        Folder of settled beds (created if needed).
+        Folder of settled beds (created if needed); a relative path is taken from the repository root.
 
     Returns
     -------
     dict
         Ids per layer, the middle sleeper, levels, counts, the settle record.
     """
+    if not os.path.isabs(cache_dir):
+        cache_dir = os.path.join(results.repo_root(), cache_dir)
     os.makedirs(cache_dir, exist_ok=True)
     key = cache_key(p, bed_cal, asphalt_cal)
     cached = os.path.join(cache_dir, f"bed-{p['resolution']}-{key}.yade.gz")

@@ -56,8 +56,11 @@ except lp.ParameterError as exc:
     sys.exit(2)
 
 start = time.time()
-cache = p["cache_dir"] if os.path.isabs(p["cache_dir"]) else os.path.join(results.repo_root(), p["cache_dir"])
-model = bed.build(p, bed_cal, asphalt_cal, np.random.default_rng(p["seed"]), cache)
+try:
+    model = bed.build(p, bed_cal, asphalt_cal, np.random.default_rng(p["seed"]), p["cache_dir"])
+except RuntimeError as exc:
+    print(f"bed: bed preparation failed: {exc}", file=sys.stderr)
+    sys.exit(3)
 run_name = lp.run_name(p["run_name"], O.tags, f"{p['resolution']}-t{round(100 * p['asphalt_thickness_m'])}cm-seed{p['seed']}")
 
 layer_of = {}

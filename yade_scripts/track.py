@@ -150,9 +150,8 @@ load_label = "eq2" if p["load"] == "eq2" else os.path.splitext(os.path.basename(
 run_name = lp.run_name(p["run_name"], O.tags,
                        f"{p['resolution']}-t{round(100 * p['asphalt_thickness_m'])}cm-{load_label}-seed{p['seed']}")
 wall_start = time.time()
-cache = p["cache_dir"] if os.path.isabs(p["cache_dir"]) else os.path.join(results.repo_root(), p["cache_dir"])
 try:
-    model = bed.build(p, bed_cal, asphalt_cal, np.random.default_rng(p["seed"]), cache)
+    model = bed.build(p, bed_cal, asphalt_cal, np.random.default_rng(p["seed"]), p["cache_dir"])
 except RuntimeError as exc:
     print(f"track: bed preparation failed: {exc}", file=sys.stderr)
     sys.exit(3)
