@@ -29,6 +29,17 @@ def aggregate(summaries, keys):
     return out
 
 
+def read_run_summaries(folder, runs):
+    """``{run: summary}`` from ``folder/<run>/summary.json``; a missing one is an error naming the run."""
+    out = {}
+    for run in runs:
+        path = os.path.join(folder, run, "summary.json")
+        if not os.path.exists(path):
+            raise AnalysisInputError(f"{path}: missing (did run {run!r} fail?)")
+        out[run] = read_json(path)
+    return out
+
+
 def register_cli(subparsers):
     cmd = subparsers.add_parser("aggregate", help="mean and spread of run summaries (seeds) -> one summary.json")
     cmd.add_argument("folder", help="results/<experiment>")
@@ -42,12 +53,7 @@ def register_cli(subparsers):
 def _cli(args):
     from analysis.cli import print_result
 
-    summaries = []
-    for run in args.runs:
-        path = os.path.join(args.folder, run, "summary.json")
-        if not os.path.exists(path):
-            raise AnalysisInputError(f"{path}: missing (did run {run!r} fail?)")
-        summaries.append(read_json(path))
+    summaries = list(read_run_summaries(args.folder, args.runs).values())
     missing = [k for k in args.keys if k not in summaries[0]]
     if missing:
         raise AnalysisInputError(f"no key {', '.join(missing)} in {args.folder}/{args.runs[0]}/summary.json")

@@ -12,21 +12,12 @@ import numpy as np
 import pandas as pd
 
 from analysis import track
-from analysis.io import AnalysisInputError, read_json, write_json
+from analysis.io import AnalysisInputError, write_json
+from analysis.summary import read_run_summaries
 
 LAYERS = ("sleeper", "ballast", "asphalt", "subgrade")
 THICKNESS_KEYS = ("peak_displacement_mm", "peak_stress_MPa", "dynamic_stress_MPa", "peak_velocity_m_s",
                   "velocity_amplitude_m_s", "velocity_frequency_hz", "velocity_r2")
-
-
-def _runs(folder, runs):
-    out = {}
-    for run in runs:
-        path = os.path.join(folder, run, "summary.json")
-        if not os.path.exists(path):
-            raise AnalysisInputError(f"{path}: missing (did run {run!r} fail?)")
-        out[run] = read_json(path)
-    return out
 
 
 def thickness_summary(summaries):
@@ -99,7 +90,7 @@ def _cli_thickness(args):
     from analysis.cli import print_result
     from analysis.figures import thickness_figure
 
-    summaries = _runs(args.folder, args.runs)
+    summaries = read_run_summaries(args.folder, args.runs)
     result = thickness_summary(summaries)
     write_json(args.out, result)
     series = {s["asphalt_thickness_cm"]: pd.read_csv(os.path.join(args.folder, run, "series.csv"))
@@ -113,7 +104,7 @@ def _cli_speed(args):
     from analysis.cli import print_result
     from analysis.figures import speed_spectra_figure
 
-    summaries = _runs(args.folder, args.runs)
+    summaries = read_run_summaries(args.folder, args.runs)
     result = speed_summary(summaries)
     write_json(args.out, result)
     spectra = {}

@@ -20,7 +20,6 @@ not implemented is reported as such, never faked.
 import argparse
 import json
 import os
-import subprocess
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -28,6 +27,7 @@ sys.path.insert(0, ROOT)
 
 from analysis import residual  # noqa: E402
 from analysis.io import read_columns, write_json  # noqa: E402
+from lib import sweep  # noqa: E402
 
 MEASURED = os.path.join(ROOT, "calibration", "resistance", "insitu_curve.csv")
 X, Y = "displacement_mm", "resistance_kN"
@@ -36,12 +36,8 @@ SWITCH_VALUES = {"rail_panel_load_kN": None}  # filled from --rail-panel-kN
 
 
 def _run_resistance(results, resolution, run, *extra):
-    cmd = ["yade", "-n", "-x", os.path.join(ROOT, "yade_scripts", "resistance.py"), f"resolution={resolution}",
-           f"results_dir={results}", f"run_name={run}", *extra]
-    out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-    if out.returncode != 0:
-        sys.stderr.write(out.stdout[-3000:] + out.stderr[-3000:])
-        raise SystemExit(f"loop: {' '.join(cmd)} failed with exit status {out.returncode}")
+    sweep.run_script("yade_scripts/resistance.py", f"resolution={resolution}", f"results_dir={results}",
+                     f"run_name={run}", *extra, who="loop")
     return os.path.join(results, "resistance", run, "series.csv")
 
 

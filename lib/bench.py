@@ -23,15 +23,13 @@ import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from lib import sweep  # noqa: E402
 
 
 def yade(script, *args):
-    cmd = ["yade", "-n", "-x", os.path.join(ROOT, script), *args]
-    out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-    if out.returncode != 0:
-        sys.stderr.write(out.stdout[-3000:] + out.stderr[-3000:])
-        raise SystemExit(f"bench: {' '.join(cmd)} failed with exit status {out.returncode}")
-    return out.stdout
+    return sweep.run_script(script, *args, who="bench")
 
 
 def bench_specimen(results, resolution="default"):

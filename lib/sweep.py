@@ -45,6 +45,19 @@ ROWS = ("all", "missing")
 NOT_COMPARED = ("description", "results_dir", "run_name")
 
 
+def run_script(script, *args, who="sweep"):
+    """Run one yade script (``yade -n -x``, path from the repository root) and return its stdout.
+
+    A failure stops with the end of its output and a message naming the command.
+    """
+    cmd = ["yade", "-n", "-x", os.path.join(ROOT, script), *args]
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    if out.returncode != 0:
+        sys.stderr.write(out.stdout[-3000:] + out.stderr[-3000:])
+        raise SystemExit(f"{who}: {' '.join(cmd)} failed with exit status {out.returncode}")
+    return out.stdout
+
+
 def read_table(path):
     """Header and rows of a yade-batch table (comments and blank lines dropped)."""
     rows = []
