@@ -147,3 +147,24 @@ def speed_spectra_figure(spectra_by_kmh, path, title="ballast acceleration spect
     ax.set_title(title)
     ax.legend()
     _save(fig, path)
+
+
+def loop_figure(x, measured, baseline, after, x_label, y_label, path, title="closed loop", after_label="with the effect"):
+    """Measured vs baseline vs the model with the chosen mechanism, and the residuals before and after.
+
+    All curves are on the measured grid ``x`` (NaN where a run does not reach).
+    """
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 6.0), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    top.plot(x, measured, "k-", lw=2, label="measured / reference")
+    top.plot(x, baseline, "-", color="tab:blue", label="model: paper's baseline")
+    top.plot(x, after, "--", color="tab:red", label=f"model: {after_label}")
+    top.set_ylabel(y_label)
+    top.set_title(title)
+    top.legend(fontsize=8)
+    bottom.axhline(0, color="0.6", lw=0.8)
+    bottom.plot(x, measured - baseline, "-", color="tab:blue", label="residual before")
+    bottom.plot(x, measured - after, "--", color="tab:red", label="residual after")
+    bottom.set_xlabel(x_label)
+    bottom.set_ylabel(f"measured - model ({y_label})")
+    bottom.legend(fontsize=8)
+    _save(fig, path)

@@ -1,92 +1,366 @@
-"""Close the loop on the longitudinal resistance: residual -> missing effect -> add it -> error before and after.
+"""Close the loop: residual -> missing effect -> add the mechanism -> error before and after.
 
-    /usr/bin/python3 -m calibration.loop [--results results] [--resolution default] [--rail-panel-kN 0.9]
+    /usr/bin/python3 -m calibration.loop [--experiments specimen resistance track] [--results results]
+        [--resolution default] [--measured EXPERIMENT=CSV ...] [--max-runs 3] [--jobs 2]
 
-1. The baseline run (``results/resistance/seed1``, made by ``make resistance``;
-   run here if missing) is compared with the in-situ curve rebuilt from the
-   paper's measured fit (calibration/resistance/insitu_curve.csv) by
-   ``analysis residual --experiment resistance``: it names the effect the
-   residual carries and the model switch of the mechanism behind it.
-2. The switch is turned on (a second resistance run on the same cached bed,
-   ``results/resistance/loop-<switch>``).
-3. The residual analysis is repeated on the switched run, and
-   ``results/loop/resistance.json`` records the effect, the mechanism, the
-   switch and its value, and the raw error (RMSE, R^2 of the simulated curve
-   against the measured one) before and after adding the effect to the model.
+For each experiment that has a measured (or reference) curve:
 
-Only switches that exist in the model are applied; a mechanism whose switch is
-not implemented is reported as such, never faked.
+1. **Baseline.** The paper's baseline run (``results/specimen/seed1``,
+   ``results/resistance/seed1``, ``results/thickness/t16cm``: made by ``make
+   study``; run here if missing) is compared with the measured curve by
+   ``analysis.residual.diagnose``: the residual's effect (offset, scale, drift,
+   delay, damping, harmonic or none, chosen by BIC) and the mechanisms that
+   effect points to in that experiment.
+2. **Mechanisms.** Every model switch of the experiment (``SWITCHES``) is a
+   candidate, those the diagnosed effect points to first. Each candidate's
+   parameter is calibrated by Gauss-Newton steps on the model itself: a probe
+   run at a first-guess value gives the curve's sensitivity to the parameter
+   (finite difference against the baseline), the least-squares step against
+   the residual gives the next value (clipped to the parameter's physical
+   bounds), and the model is rerun there, up to ``--max-runs`` runs per
+   candidate. A parameter whose response is closer to linear in its inverse
+   (a viscosity: the relaxation rate goes as 1/eta) is stepped in the inverse.
+3. **Choice.** The candidate with the lowest BIC of its best rerun wins,
+   provided it beats the baseline by the residual analysis' BIC margin;
+   otherwise the loop reports ``none``. A parameter that ends on its physical
+   bound is flagged: the mechanism cannot account for the whole residual.
+4. **Report.** ``results/loop/<experiment>.json`` (effect, mechanism, switch,
+   parameters, rmse/r2 before and after, every candidate and run),
+   ``results/loop/<experiment>.png`` (measured, baseline, with the mechanism;
+   residuals before and after) and ``results/loop/summary.json``.
+
+``--measured EXPERIMENT=CSV`` replaces an experiment's measured curve (same
+columns): this is how the tests feed the loop data made by a model with a
+switch on that the loop is not told about.
+
+Errors are the model's own: the simulated curve on the measured x grid (linear
+interpolation over the overlap), RMSE in the y unit and R^2 of the measured
+curve explained by it. Only switches that exist in the model are tried; a
+mechanism without a switch is named, never faked.
 """
 import argparse
+import concurrent.futures
 import json
 import os
 import sys
+from dataclasses import dataclass, field
+
+import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from analysis import residual  # noqa: E402
+from analysis.figures import loop_figure  # noqa: E402
 from analysis.io import read_columns, write_json  # noqa: E402
 from lib import sweep  # noqa: E402
 
-MEASURED = os.path.join(ROOT, "calibration", "resistance", "insitu_curve.csv")
-X, Y = "displacement_mm", "resistance_kN"
-# The model's switch for each mechanism the residual can point to, and the value it is set to.
-SWITCH_VALUES = {"rail_panel_load_kN": None}  # filled from --rail-panel-kN
+
+@dataclass(frozen=True)
+class Switch:
+    """A model switch: a script parameter that adds one physical mechanism (0 = off, the baseline)."""
+    name: str
+    mechanism: str
+    bounds: tuple  # physical range of the parameter when on (parameter units)
+    probe: float  # first-guess value of the probe run
+    unit: str
+    inverse: bool = False  # step in 1/value (a viscosity: the relaxation rate is ~ 1/eta)
+    signatures: tuple = ()  # residual effects this mechanism produces
+    grid: tuple = ()  # values scanned first when the response is not monotonic (default: the probe alone)
+
+    def to_u(self, value):
+        if value == 0:
+            return 0.0
+        return 1.0 / value if self.inverse else float(value)
+
+    def from_u(self, u):
+        if u == 0:
+            return 0.0
+        return 1.0 / u if self.inverse else float(u)
+
+    def u_bounds(self):
+        lo, hi = self.bounds
+        return (1.0 / hi, 1.0 / lo) if self.inverse else (lo, hi)
 
 
-def _run_resistance(results, resolution, run, *extra):
-    sweep.run_script("yade_scripts/resistance.py", f"resolution={resolution}", f"results_dir={results}",
-                     f"run_name={run}", *extra, who="loop")
-    return os.path.join(results, "resistance", run, "series.csv")
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    script: str
+    measured: str  # CSV (repository-relative)
+    x: str
+    y: str
+    baseline: tuple  # (results subfolder, run) of the baseline
+    args: tuple  # script arguments of every run (besides resolution, results_dir, run_name)
+    switches: tuple = field(default_factory=tuple)
 
 
-def _diagnose(series_csv):
-    xm, ym = read_columns(MEASURED, [X, Y], min_rows=2)
-    xs, ys = read_columns(series_csv, [X, Y], min_rows=2)
-    return residual.diagnose(xm, ym, xs, ys, experiment="resistance")
+SWITCHES = {
+    # Specimen: shear creep of the bitumen mortar (lib/bonds.py); eta from 1e2 (strong relaxation at the
+    # test's strain rate) to 1e7 N s/m (none).
+    # Its effect is not monotonic (smoke, seed 1: peak 2.1/3.2/4.6/4.4 MPa at eta 3e2/1e3/3e3/1e5, 4.1 MPa
+    # without), so a log-spaced scan comes first.
+    "bond_viscosity": Switch("bond_viscosity", "loading-rate dependence of the asphalt mortar",
+                             (1e2, 1e7), 1e3, "N*s/m", inverse=True, signatures=("scale", "drift", "damping"),
+                             grid=(2e2, 1e3, 5e3, 1e5)),
+    # Resistance: lib/shoulder.py; K from 0 to Rankine's passive value for 45 deg.
+    "shoulder_pressure_coefficient": Switch(
+        "shoulder_pressure_coefficient", "shoulder ballast on the sleeper's out-of-plane end faces",
+        (0.0, 5.83), 1.0, "-", signatures=("offset", "drift")),
+    # Resistance: rails (2 x 60 kg/m over 0.67 m) and fastenings ~0.9 kN per sleeper; up to 3 kN
+    # (heavier rail, an extra panel share).
+    "rail_panel_load_kN": Switch("rail_panel_load_kN", "rail panel dead load on the sleepers",
+                                 (0.0, 3.0), 0.9, "kN", signatures=("scale", "offset")),
+    # Track: ballast contact dashpots, fraction of critical (the paper's PFC model: 0.5).
+    "ballast_viscous_damping": Switch("ballast_viscous_damping", "viscous contact damping in the ballast",
+                                      (0.0, 0.7), 0.2, "-", signatures=("damping", "scale")),
+}
+
+EXPERIMENTS = {
+    "specimen": Experiment("specimen", "yade_scripts/specimen.py", "calibration/specimen/lab_curve.csv",
+                           "strain", "stress_MPa", ("specimen", "seed1"), ("seed=1",), ("bond_viscosity",)),
+    "resistance": Experiment("resistance", "yade_scripts/resistance.py", "calibration/resistance/insitu_curve.csv",
+                             "displacement_mm", "resistance_kN", ("resistance", "seed1"), ("seed=1",),
+                             ("shoulder_pressure_coefficient", "rail_panel_load_kN")),
+    # The paper's Table 4 ballast velocity fit (a reference, not data: calibration/track/README.md),
+    # written to results/loop/track_reference.csv by the loop.
+    "track": Experiment("track", "yade_scripts/track.py", "results/loop/track_reference.csv",
+                        "time_s", "velocity_ballast_m_s", ("thickness", "t16cm"),
+                        ("seed=1", "asphalt_thickness_m=0.16", "experiment='thickness'"), ("ballast_viscous_damping",)),
+}
+# The simulated column, where the script names it differently from the measured one.
+SIMULATED_Y = {"track": "ballast_velocity_m_s"}
 
 
-def _raw_error(result):
-    return {"rmse_kN": result["rmse_before"], "r2": result["r2_before"]}
+def _abs(path):
+    return path if os.path.isabs(path) else os.path.join(ROOT, path)
+
+
+class Model:
+    """Runs of one experiment's model at one resolution, on the measured x grid."""
+
+    def __init__(self, exp, results, resolution, measured_csv, settings=()):
+        self.exp, self.results, self.resolution, self.settings = exp, results, resolution, tuple(settings)
+        self.xm, self.ym = read_columns(measured_csv, [exp.x, exp.y], min_rows=2)
+        self.y_sim = SIMULATED_Y.get(exp.name, exp.y)
+
+    def series(self, folder, run):
+        return os.path.join(self.results, folder, run, "series.csv")
+
+    def run(self, run_name, *extra, tolerate_failure=False):
+        """Run the model; the series.csv path, or None if the run failed and that is tolerated."""
+        args = [f"resolution='{self.resolution}'", f"results_dir={self.results}", f"run_name={run_name}",
+                *self.exp.args, *self.settings, *extra]
+        try:
+            sweep.run_script(self.exp.script, *args, who=f"loop ({self.exp.name})")
+        except SystemExit as exc:
+            if not tolerate_failure:
+                raise
+            print(f"loop ({self.exp.name}): run {run_name} failed, left out: {exc}", file=sys.stderr, flush=True)
+            return None
+        return self.series(self.exp.baseline[0], run_name)
+
+    def baseline(self):
+        path = self.series(*self.exp.baseline)
+        if not os.path.exists(path):
+            path = self.run(self.exp.baseline[1])
+        return path
+
+    def curve(self, series_csv):
+        """The simulated curve on the measured x grid (NaN outside its range)."""
+        xs, ys = read_columns(series_csv, [self.exp.x, self.y_sim], min_rows=2)
+        order = np.argsort(xs, kind="stable")
+        xs, ys = xs[order], ys[order]
+        out = np.interp(self.xm, xs, ys)
+        out[(self.xm < xs[0]) | (self.xm > xs[-1])] = np.nan
+        return out
+
+
+def _error(m, s, mask):
+    """Error of curve ``s`` against ``m`` on the points of ``mask`` that ``s`` covers."""
+    use = mask & np.isfinite(s)
+    r = m[use] - s[use]
+    return {"rmse": float(np.sqrt(np.mean(r ** 2))), "r2": residual.r_squared(m[use], s[use]),
+            "rss": float(np.sum(r ** 2)), "n": int(use.sum())}
+
+
+def _score(m, curve, mask):
+    """Mean squared error on the points the run covers: runs may end at different x."""
+    err = _error(m, curve, mask)
+    return err["rss"] / max(err["n"], 1)
+
+
+def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1):
+    """Calibrate one switch on the model; returns its runs and the best one.
+
+    A scan of ``switch.grid`` (or the probe alone), then Gauss-Newton steps
+    from the best run so far, the sensitivity being the secant through the two
+    runs nearest it, up to ``max_runs`` runs after the scan. ``s0`` is the
+    baseline curve on the measured grid and ``mask`` its overlap with the
+    measured curve; a run must cover 80 % of it. A run that fails (the model
+    blew up, or a specimen never softened) is recorded and left out.
+    """
+    m = model.ym
+    lo_u, hi_u = switch.u_bounds()
+    runs = [{"value": 0.0, "u": 0.0, "curve": s0}]
+    failed = []
+    counter = iter(range(1, 10 ** 6))
+
+    def evaluate(u):
+        value = switch.from_u(u)
+        path = model.run(f"loop-{tag}{switch.name}-{next(counter)}", f"{switch.name}={value!r}",
+                         tolerate_failure=True)
+        if path is None:
+            return {"value": value, "u": u, "failed": True}
+        curve = model.curve(path)
+        covered = int((mask & np.isfinite(curve)).sum())
+        if covered < 0.8 * mask.sum():
+            return {"value": value, "u": u, "failed": True,
+                    "why": f"covers {covered} of {int(mask.sum())} measured points"}
+        return {"value": value, "u": u, "curve": curve, "series": os.path.relpath(path, model.results)}
+
+    def record(result):
+        (failed if result.get("failed") else runs).append(result)
+
+    scan = [float(np.clip(switch.to_u(v), lo_u, hi_u)) for v in (switch.grid or (switch.probe,))]
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        for result in pool.map(evaluate, scan):
+            record(result)
+    for _ in range(max_runs):
+        best = min(runs, key=lambda r: _score(m, r["curve"], mask))
+        near = sorted(runs, key=lambda r: abs(r["u"] - best["u"]))[:2]
+        if len(near) < 2:
+            break
+        du_pair = near[1]["u"] - near[0]["u"]
+        both = mask & np.isfinite(near[0]["curve"]) & np.isfinite(near[1]["curve"]) & np.isfinite(best["curve"])
+        if du_pair == 0 or both.sum() < 2:
+            break
+        jac = (near[1]["curve"] - near[0]["curve"])[both] / du_pair
+        if not np.any(jac):
+            break
+        step = np.dot((m - best["curve"])[both], jac) / np.dot(jac, jac)
+        u_new = float(np.clip(best["u"] + step, lo_u, hi_u))
+        if any(abs(u_new - q["u"]) <= 1e-3 * abs(hi_u - lo_u) for q in runs + failed):
+            break  # the step lands on a value already run (or a bound already reached)
+        record(evaluate(u_new))
+    switched = [r for r in runs if r["u"] != 0.0]
+    summary = {"switch": switch.name, "mechanism": switch.mechanism, "unit": switch.unit,
+               "bounds": list(switch.bounds), "failed_runs": [{k: v for k, v in f.items() if k != "u"} for f in failed]}
+    if not switched:
+        return {**summary, "value": None, "at_bound": None, "best": None, "runs": []}
+    best = min(switched, key=lambda r: _score(m, r["curve"], mask))
+    lo, hi = switch.bounds
+    at_bound = bool(np.isclose(best["value"], lo, rtol=1e-3) or np.isclose(best["value"], hi, rtol=1e-3))
+    return {**summary, "value": best["value"], "at_bound": at_bound, "best": best,
+            "runs": [{"value": r["value"], **_error(m, r["curve"], mask), "series": r.get("series", "baseline")}
+                     for r in runs]}
+
+
+def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, tag="", settings=()):
+    """The whole loop for one experiment; returns its record (also written to out_dir)."""
+    model = Model(exp, results, resolution, measured_csv, settings)
+    base_csv = model.baseline()
+    xs, ys = read_columns(base_csv, [exp.x, model.y_sim], min_rows=2)
+    diagnosis = residual.diagnose(model.xm, model.ym, xs, ys, experiment=exp.name)
+    s0 = model.curve(base_csv)
+    mask = np.isfinite(s0)
+    m = model.ym
+    before = _error(m, s0, mask)
+    effect = diagnosis["effect"]
+    # the mechanisms the effect points to first, then the experiment's other switches
+    candidates = sorted(exp.switches, key=lambda name: effect not in SWITCHES[name].signatures)
+    # candidates one after another, each one's scan in parallel (a scan of one runs alone)
+    tried = [calibrate(model, SWITCHES[name], s0, mask, max_runs, tag, jobs) for name in candidates]
+    tried = [c for c in tried if c["best"] is not None] + [c for c in tried if c["best"] is None]
+    scale = float(np.std(m)) or 1.0
+    none_bic = residual.bic(before["rss"], before["n"], 0, scale)
+    for c in tried:
+        if c["best"] is None:
+            c.update(rmse_after=None, r2_after=None, n_points_after=0, bic=float("inf"))
+            continue
+        # the mean squared error on the points the run covers, over the baseline's n: BICs comparable
+        err = _error(m, c["best"]["curve"], mask)
+        mse = err["rss"] / max(err["n"], 1)
+        c.update(rmse_after=err["rmse"], r2_after=err["r2"], n_points_after=err["n"],
+                 bic=residual.bic(mse * before["n"], before["n"], 1, scale))
+    winner = min(tried, key=lambda c: c["bic"]) if tried else None
+    chosen = winner if winner and winner["bic"] < none_bic - residual.BIC_MARGIN else None
+    after_curve = chosen["best"]["curve"] if chosen else s0
+    after = _error(m, after_curve, mask)
+    record = {
+        "experiment": exp.name, "resolution": resolution,
+        "measured": os.path.relpath(measured_csv, ROOT) if measured_csv.startswith(ROOT) else measured_csv,
+        "x_column": exp.x, "y_column": exp.y, "baseline": os.path.relpath(base_csv, results),
+        "effect": effect, "effect_parameters": diagnosis["parameters"],
+        "diagnosed_mechanism": diagnosis.get("mechanism"),
+        "mechanism": chosen["mechanism"] if chosen else "none",
+        "switch": chosen["switch"] if chosen else None,
+        "parameters": {chosen["switch"]: chosen["value"]} if chosen else {},
+        "at_bound": chosen["at_bound"] if chosen else None,
+        "rmse_before": before["rmse"], "rmse_after": after["rmse"],
+        "r2_before": before["r2"], "r2_after": after["r2"], "n_points": before["n"], "n_points_after": after["n"],
+        "bic_baseline": none_bic, "bic_margin": residual.BIC_MARGIN,
+        "candidates": [{k: v for k, v in c.items() if k != "best"} for c in tried],
+    }
+    os.makedirs(out_dir, exist_ok=True)
+    label = f"{chosen['switch']}={chosen['value']:.4g}" if chosen else "no mechanism chosen"
+    loop_figure(model.xm[mask], m[mask], s0[mask], after_curve[mask], exp.x, exp.y,
+                os.path.join(out_dir, f"{exp.name}.png"), title=f"closed loop: {exp.name}", after_label=label)
+    record["figure"] = f"{exp.name}.png"
+    write_json(os.path.join(out_dir, f"{exp.name}.json"), record)
+    return record
+
+
+def _track_reference(out_dir):
+    from calibration.track.table4 import reference_curves
+
+    path = os.path.join(out_dir, "track_reference.csv")
+    os.makedirs(out_dir, exist_ok=True)
+    tmp = path + ".tmp"
+    # the paper's Table 4 velocity fits v = -A(1 - cos 2 pi f t): a reference, not measured data
+    # (calibration/track/README.md)
+    reference_curves().to_csv(tmp, index=False)
+    os.replace(tmp, path)
+    return path
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python3 -m calibration.loop", description=__doc__.splitlines()[0])
+    parser.add_argument("--experiments", nargs="+", default=list(EXPERIMENTS), choices=list(EXPERIMENTS))
     parser.add_argument("--results", default="results")
-    parser.add_argument("--resolution", default="default")
-    parser.add_argument("--rail-panel-kN", type=float, default=0.9,
-                        help="dead load of rails and fastenings per sleeper (two 60 kg/m rails over 0.67 m "
-                             "plus fastenings), kN")
+    parser.add_argument("--resolution", default="default", choices=("smoke", "default", "paper"))
+    parser.add_argument("--measured", action="append", default=[], metavar="EXPERIMENT=CSV",
+                        help="use this curve as the experiment's measured data (same columns as the shipped one)")
+    parser.add_argument("--max-runs", type=int, default=2, help="Gauss-Newton reruns per candidate mechanism after its scan (>= 0)")
+    parser.add_argument("--jobs", type=int, default=2, help="candidate mechanisms calibrated in parallel")
+    parser.add_argument("--tag", default="", help="prefix of the loop's run folders")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="script parameter given to every run of the loop, baseline included (e.g. cache_dir=...)")
     args = parser.parse_args(argv)
-    results = args.results if os.path.isabs(args.results) else os.path.join(ROOT, args.results)
-    SWITCH_VALUES["rail_panel_load_kN"] = args.rail_panel_kN
-
-    baseline_csv = os.path.join(results, "resistance", "seed1", "series.csv")
-    if not os.path.exists(baseline_csv):
-        baseline_csv = _run_resistance(results, args.resolution, "seed1")
-    before = _diagnose(baseline_csv)
-    write_json(os.path.join(results, "loop", "resistance_baseline_residual.json"), before)
-    mech = before.get("mechanism") or {}
-    switch = mech.get("switch")
-    record = {"experiment": "resistance", "measured": os.path.relpath(MEASURED, ROOT),
-              "baseline": os.path.relpath(baseline_csv, results), "effect": before["effect"],
-              "parameters": before["parameters"], "mechanism": mech.get("name", before["effect"]),
-              "switch": switch, "error_before": _raw_error(before),
-              "fit_of_effect": {"rmse_after": before["rmse_after"], "r2_after": before["r2_after"]}}
-    if switch in SWITCH_VALUES:
-        run = f"loop-{switch}"
-        switched_csv = _run_resistance(results, args.resolution, run, f"{switch}={SWITCH_VALUES[switch]}")
-        after = _diagnose(switched_csv)
-        write_json(os.path.join(results, "loop", "resistance_switched_residual.json"), after)
-        record.update(switch_value=SWITCH_VALUES[switch], switched_run=os.path.relpath(switched_csv, results),
-                      error_after=_raw_error(after), effect_after=after["effect"])
-    else:
-        record.update(switch_value=None, error_after=None,
-                      note=f"no model switch implemented for effect {before['effect']!r} "
-                           f"(mechanism: {record['mechanism']})")
-    write_json(os.path.join(results, "loop", "resistance.json"), record)
-    json.dump(record, sys.stdout, indent=2, default=float)
+    if args.max_runs < 0:
+        parser.error("--max-runs must be >= 0")
+    results = _abs(args.results)
+    out_dir = os.path.join(results, "loop")
+    measured = {}
+    for item in args.measured:
+        name, sep, path = item.partition("=")
+        if not sep or name not in EXPERIMENTS:
+            parser.error(f"--measured {item!r}: expected EXPERIMENT=CSV with EXPERIMENT one of {', '.join(EXPERIMENTS)}")
+        if not os.path.exists(_abs(path)):
+            parser.error(f"--measured {item!r}: no such file")
+        measured[name] = _abs(path)
+    summary = {}
+    for name in args.experiments:
+        exp = EXPERIMENTS[name]
+        csv = measured.get(name) or (_track_reference(out_dir) if name == "track" else _abs(exp.measured))
+        rec = close_loop(exp, results, args.resolution, csv, args.max_runs, args.jobs, out_dir, args.tag, args.set)
+        summary[name] = {k: rec[k] for k in ("effect", "mechanism", "switch", "parameters", "at_bound", "rmse_before",
+                                             "rmse_after", "r2_before", "r2_after", "measured", "figure")}
+        print(f"loop {name}: effect {rec['effect']}, mechanism {rec['mechanism']} {rec['parameters']}; "
+              f"RMSE {rec['rmse_before']:.4g} -> {rec['rmse_after']:.4g}, R2 {rec['r2_before']:.3f} -> "
+              f"{rec['r2_after']:.3f}", flush=True)
+    write_json(os.path.join(out_dir, "summary.json"), summary)
+    json.dump(summary, sys.stdout, indent=2, default=float)
     sys.stdout.write("\n")
 
 

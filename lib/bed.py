@@ -54,9 +54,13 @@ from yade.wrapper import (
     Bo1_Sphere_Aabb,
     CohFrictMat,
     ForceResetter,
+    FrictViscoMat,
     GlobalStiffnessTimeStepper,
     InsertionSortCollider,
     LinearDragEngine,
+    Ip2_FrictMat_FrictViscoMat_FrictViscoPhys,
+    Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys,
+    Law2_ScGeom_FrictViscoPhys_CundallStrackVisco,
     NewtonIntegrator,
     Sphere,
 )
@@ -414,6 +418,61 @@ def fix_timestep(dt):
 def integrator():
     """The bed's NewtonIntegrator."""
     return next(e for e in O.engines if getattr(e, "label", "") == "newton")
+
+
+def set_ballast_viscous_damping(info, damping_ratio):
+    """Give every ballast contact a viscous normal dashpot at ``damping_ratio`` of critical.
+
+    YADE's bonded CohFrict law has no viscous damping; its frictional
+    FrictViscoPM law is the same linear spring and Coulomb slider plus a normal
+    dashpot c_n = damping_ratio * 2 sqrt(m_eff k_n) (Ip2's ``betan``). The
+    ballast material is replaced by a FrictViscoMat with the same modulus,
+    stiffness ratio, friction and density, and the ballast contacts are
+    re-formed under it (their shear forces carried over, so the settled bed
+    keeps its state). Ip2 takes m_eff from the two bodies in contact, which for
+    a ballast clump are member spheres: each member is given its clump's mass
+    (members' masses play no part in the clump's motion), so the damping is
+    that of the clumps, as in PFC. Contacts of ballast with the sleepers,
+    asphalt and walls get the dashpot too; asphalt and subgrade contacts do not.
+
+    Returns {"ballast_contacts": re-formed contacts, "damping_ratio": ...}; a
+    ratio of 0 changes nothing (the baseline).
+    """
+    if damping_ratio <= 0:
+        return {"ballast_contacts": 0, "damping_ratio": 0.0}
+    if damping_ratio > 1:
+        raise ValueError(f"ballast viscous damping ratio must be <= 1 (critical), got {damping_ratio}")
+    old = O.materials[info["materials"]["ballast"]]
+    viscous = O.materials.append(FrictViscoMat(young=old.young, poisson=old.poisson, density=old.density,
+                                               frictionAngle=old.frictionAngle, betan=damping_ratio,
+                                               label="ballast_viscous"))
+    members = {}
+    for cid in info["ids"]["ballast"]:
+        clump = O.bodies[cid]
+        for m in clump.shape.members:
+            O.bodies[m].material = O.materials[viscous]
+            O.bodies[m].state.mass = clump.state.mass
+            members[m] = cid
+    loop = next(e for e in O.engines if e.__class__.__name__ == "InteractionLoop")
+    loop.physDispatcher.functors = loop.physDispatcher.functors + [
+        Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys(label="ip_ballast_viscous"),
+        Ip2_FrictMat_FrictViscoMat_FrictViscoPhys(label="ip_ballast_viscous_other")]
+    loop.lawDispatcher.functors = loop.lawDispatcher.functors + [
+        Law2_ScGeom_FrictViscoPhys_CundallStrackVisco(label="law_ballast_viscous")]
+    shear = {}
+    for i in O.interactions:
+        if i.isReal and (i.id1 in members or i.id2 in members):
+            shear[(i.id1, i.id2)] = i.phys.shearForce
+    for pair in shear:
+        O.interactions.erase(*pair)
+    O.step()  # the collider re-detects the pairs and Ip2 gives them FrictViscoPhys
+    carried = 0
+    for (a, b), force in shear.items():
+        if O.interactions.has(a, b) and O.interactions[a, b].isReal:
+            O.interactions[a, b].phys.shearForce = force
+            carried += 1
+    info["materials"]["ballast_viscous"] = viscous
+    return {"ballast_contacts": len(shear), "shear_forces_carried": carried, "damping_ratio": damping_ratio}
 
 
 def _erase_ballast(info, doomed):

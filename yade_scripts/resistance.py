@@ -14,6 +14,16 @@ dead load of the rails and fastenings on every sleeper (two 60 kg/m rails over
 0.67 m plus fastenings: ~0.9 kN) before the push; it raises the base friction
 the plane model can mobilise.
 
+Switch (issue 6, off in the paper's baseline): ``shoulder_pressure_coefficient``
+K > 0 adds the friction of the shoulder ballast on the sleeper's two end faces,
+which lie out of the model's plane (lib/shoulder.py: lateral earth pressure
+K*gamma*depth on the buried trapezoidal faces under a 0.15 m shoulder heap,
+friction ``sleeper_friction``, mobilised as tanh(y / shoulder_mobilisation_mm)).
+The pushed sleeper's x motion is prescribed, so this force changes the push
+force and nothing else in the plane: series.csv holds the plane part
+(``resistance_plane_kN``), the end faces (``resistance_end_faces_kN``) and
+their sum (``resistance_kN``).
+
 The paper pushes at 1 mm/s. That is ~6 s of simulated time; ``push_speed_m_s``
 defaults to a 20x faster push (still quasi-static: Cundall damping 0.3, the
 absorbing bands off). That the faster push gives the same curve within 2 % is
@@ -46,6 +56,8 @@ readParamsFromTable(
     asphalt_calibration="calibration/specimen/parameters.json",
     calibration_overrides={},  # {name: value} on top of the bed calibration file
     rail_panel_load_kN=0.0,  # switch (issue 6), off in the paper's baseline: dead load of rails and fastenings per sleeper
+    shoulder_pressure_coefficient=0.0,  # switch (issue 6), off in the baseline: K of the shoulder ballast on the end faces
+    shoulder_mobilisation_mm=1.0,  # slip over which the end-face friction is mobilised (tanh scale)
     vtk=False,  # VTK output of particles and contact forces (ParaView), like Figures 10-11
     cache_dir="results/cache",  # settled beds
     results_dir="results",
@@ -60,7 +72,7 @@ from analysis import resistance as fit_eq1
 from analysis.figures import resistance_figure
 from lib import bed
 from lib import params as lp
-from lib import results, runner
+from lib import results, runner, shoulder
 
 
 def validate(p):
@@ -70,6 +82,11 @@ def validate(p):
     lp.positive(p, "asphalt_thickness_m", "push_speed_m_s", "max_displacement_mm", "sample_displacement_mm",
                 "settle_unbalanced", "settle_velocity_m_s", "dt_safety")
     lp.non_negative(p, "local_damping", "rail_panel_load_kN")
+    lp.positive(p, "shoulder_mobilisation_mm")
+    lo, hi = shoulder.PRESSURE_COEFFICIENT_BOUNDS
+    lp.require(lo <= p["shoulder_pressure_coefficient"] <= hi, "shoulder_pressure_coefficient",
+               f"must lie in [{lo}, {hi:.2f}] (0 = off; at rest ~0.3 to Rankine passive for 45 deg), "
+               f"got {p['shoulder_pressure_coefficient']}")
     lp.require(p["local_damping"] < 1, "local_damping", f"must be < 1, got {p['local_damping']}")
     lp.require(p["asphalt_thickness_m"] <= 0.5, "asphalt_thickness_m", f"must be <= 0.5 m, got {p['asphalt_thickness_m']}")
     lp.require(p["push_speed_m_s"] <= 0.5, "push_speed_m_s", f"must be <= 0.5 m/s (quasi-static), got {p['push_speed_m_s']}")
@@ -117,11 +134,21 @@ if p["vtk"]:
                                          iterPeriod=10 * sample_steps, label="vtk")]
 
 
+def end_faces_kN(y_mm):
+    return float(shoulder.end_face_resistance_kN(
+        y_mm, p["shoulder_pressure_coefficient"], bed_cal["sleeper_friction"],
+        bed_cal["ballast_bulk_density_kg_m3"] * shoulder.GRAVITY_M_S2, bed.SLEEPER_TOP_WIDTH_M,
+        bed.SLEEPER_BOTTOM_WIDTH_M, bed.SLEEPER_HEIGHT_M, bed.BURIED_DEPTH_M,
+        mobilisation_mm=p["shoulder_mobilisation_mm"]))
+
+
 def sample():
     fx = sum(O.forces.f(m, sync=True)[0] for m in members)
     y_mm = (sleeper.state.pos[0] - x0) * 1e3
+    plane_kN, faces_kN = -fx * per_sleeper / 1e3, end_faces_kN(y_mm)
     return {"time_s": O.time, "iteration": O.iter, "displacement_mm": y_mm,
-            "resistance_kN": -fx * per_sleeper / 1e3, "slice_force_N": -fx,
+            "resistance_kN": plane_kN + faces_kN, "resistance_plane_kN": plane_kN,
+            "resistance_end_faces_kN": faces_kN, "slice_force_N": -fx,
             "sleeper_rise_mm": (sleeper.state.pos[1] - y0) * 1e3}
 
 
@@ -164,6 +191,8 @@ summary = {
     "n_subgrade": model["n_subgrade"], "n_sleepers": model["n_sleepers"], "asphalt_bonds": model["asphalt_bonds"],
     "thickness_m": model["thickness_m"], "settled_from_cache": model["from_cache"],
     "rail_panel_load_kN": p["rail_panel_load_kN"], "rail_panel_settle_steps": rail_panel["settle_steps"],
+    "shoulder_pressure_coefficient": p["shoulder_pressure_coefficient"],
+    "end_face_resistance_max_kN": end_faces_kN(1e9),
     "settle_steps": model.get("settle_steps"), "dt_s": O.dt, "dt_over_critical": p["dt_safety"],
     "steps": int(rows[-1]["iteration"]), "build_time_s": build_time, "loop_time_s": loop_time,
     "wall_time_s": time.time() - wall_start,

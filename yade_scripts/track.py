@@ -40,9 +40,18 @@ sank 13-20 cm over three Eq. 2 cycles (local_damping=0, measured), while with
 0.3 it goes down and back (smoke: 7 mm down and 2 mm back in the first cycle).
 Energy also leaves through the absorbing bands and friction.
 
+Switch (issue 6, off in the paper's baseline): ``ballast_viscous_damping`` > 0
+gives every ballast contact a viscous normal dashpot at that fraction of
+critical damping (lib/bed.py ``set_ballast_viscous_damping``: YADE's
+FrictViscoPM law on the ballast, the contacts re-formed on the settled bed),
+the mechanism the paper's PFC model has and the CohFrict baseline lacks. The
+fixed timestep is reduced by sqrt(1 + xi^2) - xi, the stability limit of a
+damped oscillator.
+
 Run:   yade -n -x yade_scripts/track.py [name=value ...]
 Writes results/<experiment>/<run>/{series.csv, params.json, summary.json, track.png}.
 """
+import math
 import os
 import sys
 import time
@@ -65,6 +74,7 @@ readParamsFromTable(
     sample_period_s=1e-4,  # monitoring period (1e-4 s: spectrum to 5 kHz)
     monitor_radius_m=0.08,  # measurement circles
     local_damping=0.3,  # Cundall damping, the stand-in for the paper's viscous contact damping (see above)
+    ballast_viscous_damping=0.0,  # switch (issue 6), off in the baseline: ballast contact dashpots, fraction of critical
     settle_unbalanced=0.01,  # settling ends below this unbalanced-force ratio ...
     settle_velocity_m_s=2e-3,  # ... or once the rms particle velocity is below this
     settle_max_steps=400000,
@@ -111,7 +121,9 @@ def validate(p):
     lp.integer(p, "settle_max_steps", minimum=1)
     lp.positive(p, "asphalt_thickness_m", "f0_kN", "frequency_hz", "load_window_s", "load_length_m",
                 "sample_period_s", "monitor_radius_m", "settle_unbalanced", "settle_velocity_m_s", "dt_safety")
-    lp.non_negative(p, "local_damping")
+    lp.non_negative(p, "local_damping", "ballast_viscous_damping")
+    lp.require(p["ballast_viscous_damping"] <= 1, "ballast_viscous_damping",
+               f"must be <= 1 (critical damping), got {p['ballast_viscous_damping']}")
     lp.require(p["load_start_s"] == "peak" or (isinstance(p["load_start_s"], (int, float)) and p["load_start_s"] >= 0),
                "load_start_s", f"must be 'peak' or a time >= 0 s, got {p['load_start_s']!r}")
     lp.require(p["local_damping"] < 1, "local_damping", f"must be < 1, got {p['local_damping']}")
@@ -164,7 +176,9 @@ regions = monitors.track_regions(model, p["monitor_radius_m"])
 slice_factor = model["thickness_m"] / p["load_length_m"]  # whole-load kN -> slice N is 1e3 * this
 # A fixed dt (the stepper's, with a margin for contacts that stiffen under load), so that the
 # monitors sample at an even period: the spectrum needs it.
-bed.fix_timestep(0.9 * O.dt)
+xi = p["ballast_viscous_damping"]
+viscous = bed.set_ballast_viscous_damping(model, xi)
+bed.fix_timestep(0.9 * O.dt * (math.sqrt(1 + xi * xi) - xi))
 sample_steps = max(1, int(round(p["sample_period_s"] / O.dt)))
 duration = float(load_t[-1])
 t0 = O.time
@@ -218,6 +232,7 @@ summary = {
     "monitor_radius_m": p["monitor_radius_m"], "monitor_particles": {k: len(v["ids"]) for k, v in regions.items()},
     "n_ballast": model["n_ballast"], "n_asphalt": model["n_asphalt"], "n_subgrade": model["n_subgrade"],
     "n_sleepers": model["n_sleepers"], "thickness_m": model["thickness_m"], "settled_from_cache": model["from_cache"],
+    "ballast_viscous_damping": viscous, "local_damping": p["local_damping"],
     "dt_s": O.dt, "dt_over_critical": p["dt_safety"], "sample_period_s": sample_steps * O.dt,
     "steps": int(rows[-1]["iteration"] - rows[0]["iteration"]), "build_time_s": build_time, "loop_time_s": loop_time,
     "wall_time_s": time.time() - wall_start,
