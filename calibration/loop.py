@@ -269,8 +269,13 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
     effect = diagnosis["effect"]
     # the mechanisms the effect points to first, then the experiment's other switches
     candidates = sorted(exp.switches, key=lambda name: effect not in SWITCHES[name].signatures)
-    # candidates one after another, each one's scan in parallel (a scan of one runs alone)
-    tried = [calibrate(model, SWITCHES[name], s0, mask, max_runs, tag, jobs) for name in candidates]
+    # several candidates: calibrated side by side; one: its scan runs in parallel
+    if len(candidates) > 1 and jobs > 1:
+        with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
+            tried = list(pool.map(lambda name: calibrate(model, SWITCHES[name], s0, mask, max_runs, tag, 1),
+                                  candidates))
+    else:
+        tried = [calibrate(model, SWITCHES[name], s0, mask, max_runs, tag, jobs) for name in candidates]
     tried = [c for c in tried if c["best"] is not None] + [c for c in tried if c["best"] is None]
     scale = float(np.std(m)) or 1.0
     none_bic = residual.bic(before["rss"], before["n"], 0, scale)

@@ -427,32 +427,51 @@ def set_ballast_viscous_damping(info, damping_ratio):
     FrictViscoPM law is the same linear spring and Coulomb slider plus a normal
     dashpot c_n = damping_ratio * 2 sqrt(m_eff k_n) (Ip2's ``betan``). The
     ballast material is replaced by a FrictViscoMat with the same modulus,
-    stiffness ratio, friction and density, and the ballast contacts are
-    re-formed under it (their shear forces carried over, so the settled bed
-    keeps its state). Ip2 takes m_eff from the two bodies in contact, which for
-    a ballast clump are member spheres: each member is given its clump's mass
-    (members' masses play no part in the clump's motion), so the damping is
-    that of the clumps, as in PFC. Contacts of ballast with the sleepers,
-    asphalt and walls get the dashpot too; asphalt and subgrade contacts do not.
+    stiffness ratio, friction and density, and the contacts are re-formed under
+    it (their shear forces carried over, so the settled bed keeps its state).
 
-    Returns {"ballast_contacts": re-formed contacts, "damping_ratio": ...}; a
-    ratio of 0 changes nothing (the baseline).
+    YADE cannot give a contact whose first body is a FrictViscoMat and second a
+    CohFrictMat a physics (InteractionLoop asserts on a swapped Ip2). Sphere
+    contacts are ordered by id: the asphalt and subgrade come before the ballast
+    (CohFrict first: fine), but the sleepers, set in after it, would not be, so
+    they get a FrictViscoMat copy of their material with no dashpot of its own
+    (a contact takes the larger betan: the ballast's). Box-sphere contacts have
+    the wall first, so the walls keep their CohFrict material. Asphalt and
+    subgrade keep their bonded law; their contacts with the ballast get the
+    dashpot.
+
+    Ip2 takes m_eff from the two bodies in contact, which for a clump are its
+    member spheres: each member is given its clump's mass (members' masses play
+    no part in a clump's motion), so the damping is that of the clumps, as in PFC.
+
+    Returns {"ballast_contacts": re-formed contacts, ...}; a ratio of 0 changes
+    nothing (the baseline).
     """
     if damping_ratio <= 0:
         return {"ballast_contacts": 0, "damping_ratio": 0.0}
     if damping_ratio > 1:
         raise ValueError(f"ballast viscous damping ratio must be <= 1 (critical), got {damping_ratio}")
-    old = O.materials[info["materials"]["ballast"]]
-    viscous = O.materials.append(FrictViscoMat(young=old.young, poisson=old.poisson, density=old.density,
-                                               frictionAngle=old.frictionAngle, betan=damping_ratio,
-                                               label="ballast_viscous"))
-    members = {}
-    for cid in info["ids"]["ballast"]:
-        clump = O.bodies[cid]
-        for m in clump.shape.members:
-            O.bodies[m].material = O.materials[viscous]
-            O.bodies[m].state.mass = clump.state.mass
-            members[m] = cid
+    copies = {}
+
+    def viscous_copy(material, betan):
+        key = (material.id, betan)
+        if key not in copies:
+            copies[key] = O.materials.append(FrictViscoMat(
+                young=material.young, poisson=material.poisson, density=material.density,
+                frictionAngle=material.frictionAngle, betan=betan, label=f"{material.label}_viscous"))
+        return O.materials[copies[key]]
+
+    changed = set()
+    for group, betan in (("ballast", damping_ratio), ("sleepers", 0.0)):
+        for bid in info["ids"][group]:
+            body = O.bodies[bid]
+            parts = list(body.shape.members) if body.isClump else [bid]
+            for m in parts:
+                member = O.bodies[m]
+                member.material = viscous_copy(member.material, betan)
+                if body.isClump:
+                    member.state.mass = body.state.mass
+                changed.add(m)
     loop = next(e for e in O.engines if e.__class__.__name__ == "InteractionLoop")
     loop.physDispatcher.functors = loop.physDispatcher.functors + [
         Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys(label="ip_ballast_viscous"),
@@ -461,7 +480,7 @@ def set_ballast_viscous_damping(info, damping_ratio):
         Law2_ScGeom_FrictViscoPhys_CundallStrackVisco(label="law_ballast_viscous")]
     shear = {}
     for i in O.interactions:
-        if i.isReal and (i.id1 in members or i.id2 in members):
+        if i.isReal and (i.id1 in changed or i.id2 in changed):
             shear[(i.id1, i.id2)] = i.phys.shearForce
     for pair in shear:
         O.interactions.erase(*pair)
@@ -471,7 +490,6 @@ def set_ballast_viscous_damping(info, damping_ratio):
         if O.interactions.has(a, b) and O.interactions[a, b].isReal:
             O.interactions[a, b].phys.shearForce = force
             carried += 1
-    info["materials"]["ballast_viscous"] = viscous
     return {"ballast_contacts": len(shear), "shear_forces_carried": carried, "damping_ratio": damping_ratio}
 
 
