@@ -23,7 +23,7 @@ help:
 	@echo "make resistance          longitudinal ballast resistance of a sleeper (default resolution)"
 	@echo "make thickness           Eq. 2 sleeper load on 8/16/24 cm asphalt beds (Table 4, Figures 12-14)"
 	@echo "make speed               80/120/160 km/h sleeper loads on the 16 cm bed (Figure 16)"
-	@echo "make loop                residual of the resistance vs in situ -> missing effect -> switch -> error before/after"
+	@echo "make loop                specimen, resistance, track: residual vs measured -> effect -> mechanism switch calibrated -> error before/after"
 	@echo "make report              report/index.html and report/summary.md: the paper's numbers beside ours"
 	@echo "make bed                 build, settle and draw the 16 cm bed (Figure 9)"
 	@echo "make calibrate-specimen  recalibrate the specimen bond parameters against the lab curve"
@@ -49,8 +49,8 @@ test: deps
 # The wall time goes to results/study_wall_time.json (make bench reports it).
 study: deps
 	@start=$$(date +%s); \
-	$(MAKE) --no-print-directory specimen resistance bed thickness speed report; \
-	$(PY) -c "import json,sys; json.dump({'wall_time_s': float(sys.argv[1]), 'targets': 'specimen resistance bed thickness speed report'}, open('$(RESULTS)/study_wall_time.json', 'w'))" $$(( $$(date +%s) - start ))
+	$(MAKE) --no-print-directory specimen resistance bed thickness speed loop report; \
+	$(PY) -c "import json,sys; json.dump({'wall_time_s': float(sys.argv[1]), 'targets': 'specimen resistance bed thickness speed loop report'}, open('$(RESULTS)/study_wall_time.json', 'w'))" $$(( $$(date +%s) - start ))
 	@echo "study done: see $(RESULTS)/ and report/index.html"
 
 # Four packings (seeds) at default resolution as parallel single-thread jobs; the
@@ -84,9 +84,12 @@ speed: deps
 	$(PY) -m analysis summarize-speed $(RESULTS)/speed --runs v80kmh v120kmh v160kmh \
 	    --out $(RESULTS)/speed/summary.json
 
-# Close the loop on the resistance: residual vs the in-situ curve -> effect -> switch -> error before/after.
+# Close the loop for the specimen, the resistance and the track: baseline vs measured -> residual effect ->
+# each candidate mechanism's switch calibrated on the model (LOOP_RUNS Gauss-Newton reruns after its scan)
+# -> the best by BIC -> error before/after. results/loop/{summary.json,<experiment>.json,<experiment>.png}.
+LOOP_RUNS ?= 1
 loop: deps
-	$(PY) -m calibration.loop --results $(RESULTS)
+	$(PY) -m calibration.loop --results $(RESULTS) --jobs $(JOBS) --max-runs $(LOOP_RUNS)
 
 # The reproduction report from whatever results/ holds (a missing result is shown as missing).
 report:

@@ -1010,7 +1010,8 @@ def read_loop(tree):
         None if the folder has no JSON file. Each row: file, experiment, effect,
         mechanism, switch, rmse_before, rmse_after, r2_before, r2_after, n_points, y_column.
     """
-    files = sorted(glob.glob(tree.path("loop", "*.json")))
+    # summary.json repeats the per-experiment records
+    files = sorted(f for f in glob.glob(tree.path("loop", "*.json")) if os.path.basename(f) != "summary.json")
     if not files:
         return None
     rows = []
@@ -1022,18 +1023,20 @@ def read_loop(tree):
                          "switch": MISSING, "rmse_before": None, "rmse_after": None, "r2_before": None,
                          "r2_after": None, "n_points": None, "y_column": ""})
             continue
-        if "error_before" in data:
+        if "candidates" in data:
             # a closed-loop record (calibration/loop.py): the model's own error before and after the switch
-            before, after = data.get("error_before") or {}, data.get("error_after") or {}
+            params = data.get("parameters") or {}
             switch = data.get("switch")
+            bound = " (at its bound)" if data.get("at_bound") else ""
             rows.append({
                 "file": name, "experiment": data.get("experiment") or MISSING,
                 "effect": str(data.get("effect")) if data.get("effect") is not None else MISSING,
                 "mechanism": str(data.get("mechanism") or MISSING),
-                "switch": f"{switch}={data.get('switch_value')} (model rerun)" if switch else "none",
-                "rmse_before": finite(before.get("rmse_kN")), "rmse_after": finite(after.get("rmse_kN")),
-                "r2_before": finite(before.get("r2")), "r2_after": finite(after.get("r2")),
-                "n_points": None, "y_column": "resistance_kN",
+                "switch": (f"{switch}={params.get(switch, float('nan')):.4g}{bound} (model rerun)" if switch
+                           else "none (no candidate beat the baseline)"),
+                "rmse_before": finite(data.get("rmse_before")), "rmse_after": finite(data.get("rmse_after")),
+                "r2_before": finite(data.get("r2_before")), "r2_after": finite(data.get("r2_after")),
+                "n_points": finite(data.get("n_points")), "y_column": str(data.get("y_column") or ""),
             })
             continue
         mech = data.get("mechanism") if isinstance(data.get("mechanism"), dict) else None

@@ -585,12 +585,14 @@ _RATE = {
 }
 _OUT_OF_PLANE = {
     "name": "out-of-plane resistance",
-    "description": "the rail panel's dead load and the crib/shoulder ballast acting on the "
-                   "sleeper's out-of-plane faces add friction the plane (2-D) model lacks; "
-                   "the switch in yade_scripts/resistance.py adds the dead load (the crib and "
-                   "shoulder faces are not modelled yet)",
-    "switch": "rail_panel_load_kN",
+    "description": "what a plane (2-D) model lacks of a real sleeper's resistance: the shoulder "
+                   "ballast's friction on the sleeper's two end faces (switch "
+                   "shoulder_pressure_coefficient, lib/shoulder.py) and the rail panel's dead "
+                   "load on the sleepers, which raises the base friction (switch rail_panel_load_kN); "
+                   "calibration/loop.py calibrates both and keeps the better",
+    "switch": "shoulder_pressure_coefficient",
 }
+_RAIL_PANEL = dict(_OUT_OF_PLANE, switch="rail_panel_load_kN")
 MECHANISMS = {
     "specimen": {
         "x": "strain", "y": "stress_MPa",
@@ -600,14 +602,15 @@ MECHANISMS = {
             "delay": {
                 "name": "platen seating / initial gap closure",
                 "description": "the measured curve starts after the platens close an initial "
-                               "gap, shifting it along the strain axis",
-                "switch": "seating_strain",
+                               "gap, shifting it along the strain axis (no model switch yet: a "
+                               "seating_strain parameter of yade_scripts/specimen.py would add it)",
+                "switch": None,
             },
         },
     },
     "resistance": {
         "x": "displacement_mm", "y": "resistance_kN",
-        "effects": {"offset": _OUT_OF_PLANE, "scale": _OUT_OF_PLANE},
+        "effects": {"offset": _OUT_OF_PLANE, "drift": _OUT_OF_PLANE, "scale": _RAIL_PANEL},
     },
     "track": {
         "x": "time_s", "y": "velocity_m_s",
@@ -615,14 +618,16 @@ MECHANISMS = {
             "damping": {
                 "name": "viscous contact damping in the ballast",
                 "description": "the measured response decays faster than the simulated one; "
-                               "contacts dissipate energy viscously",
+                               "contacts dissipate energy viscously (switch ballast_viscous_damping in "
+                               "yade_scripts/track.py: FrictViscoPM dashpots on the ballast contacts)",
                 "switch": "ballast_viscous_damping",
             },
             "delay": {
                 "name": "wave travel time / layer stiffness",
                 "description": "the response arrives later/earlier than simulated: the wave "
-                               "speed, i.e. the layer stiffness, differs",
-                "switch": "subgrade_modulus",
+                               "speed, i.e. the layer stiffness, differs (no model switch: the "
+                               "layer moduli are calibration values, calibration/bed/parameters.json)",
+                "switch": None,
             },
             "harmonic": {
                 "name": "unmodelled resonance",

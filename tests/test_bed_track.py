@@ -5,13 +5,17 @@ resistance and track runs load it from there, as repeated runs of the study do.
 The bounds are physical or geometric tolerances, stated where they are used.
 """
 import json
+import os
+import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from analysis import resistance as eq1
-from conftest import requires_yade, run_yade
+from conftest import ROOT, requires_yade, run_yade
 
 pytestmark = requires_yade
 
@@ -116,3 +120,52 @@ def test_track_bad_load_file_stops_before_simulation(tmp_path):
     assert out.returncode == 2
     assert "load" in out.stderr and "bad.txt" in out.stderr
     assert not (tmp_path / "track").exists() and not (tmp_path / "cache").exists()
+
+
+def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke, tmp_path):
+    # "measured": the smoke resistance with the shoulder ballast's end-face friction on at K = 2.5,
+    # which the loop is not told; it tries both resistance mechanisms from the baseline.
+    common = [f"cache_dir={smoke['root'] / 'cache'}", "seed=3", "max_displacement_mm=3"]
+    made = run_yade("yade_scripts/resistance.py", "resolution=smoke", f"results_dir={tmp_path / 'lab'}",
+                    "run_name=hidden", "shoulder_pressure_coefficient=2.5", *common, timeout=900)
+    _ok(made)
+    measured = tmp_path / "lab" / "resistance" / "hidden" / "series.csv"
+    # the fixture's run r has exactly the loop's baseline parameters: it stands as the loop's baseline
+    shutil.copytree(smoke["root"] / "resistance" / "r", tmp_path / "results" / "resistance" / "seed1")
+    out = subprocess.run([sys.executable, "-m", "calibration.loop", "--experiments", "resistance", "--resolution",
+                          "smoke", "--results", str(tmp_path / "results"), "--measured", f"resistance={measured}",
+                          "--jobs", "2", "--max-runs", "1", *[f"--set={c}" for c in common]],
+                         capture_output=True, text=True, cwd=ROOT, timeout=1800)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    record = json.loads((tmp_path / "results" / "loop" / "resistance.json").read_text())
+    assert {c["switch"] for c in record["candidates"]} == {"shoulder_pressure_coefficient", "rail_panel_load_kN"}
+    assert record["switch"] == "shoulder_pressure_coefficient", record["candidates"]
+    assert record["parameters"]["shoulder_pressure_coefficient"] == pytest.approx(2.5, rel=0.1)
+    assert record["rmse_after"] <= 0.5 * record["rmse_before"]
+
+
+def test_ballast_dashpots_switch_reforms_the_contacts_and_changes_the_response(smoke):
+    common = ["resolution=smoke", f"results_dir={smoke['root']}", f"cache_dir={smoke['root'] / 'cache'}", "seed=3"]
+    _ok(run_yade("yade_scripts/track.py", *common, "run_name=tv", "cycles=2", "ballast_viscous_damping=0.3",
+                 timeout=900))
+    base = json.loads((smoke["root"] / "track" / "t" / "summary.json").read_text())
+    damped = json.loads((smoke["root"] / "track" / "tv" / "summary.json").read_text())
+    v = damped["ballast_viscous_damping"]
+    assert base["ballast_viscous_damping"]["ballast_contacts"] == 0, "off in the baseline"
+    assert v["ballast_contacts"] > damped["n_ballast"], "every ballast contact re-formed (a few per clump)"
+    assert v["shear_forces_carried"] >= 0.99 * v["ballast_contacts"], "the settled bed keeps its shear forces"
+    assert damped["dt_s"] < base["dt_s"], "a dashpot lowers the stable timestep"
+    a = pd.read_csv(smoke["root"] / "track" / "t" / "series.csv")["sleeper_displacement_mm"].to_numpy()
+    b = pd.read_csv(smoke["root"] / "track" / "tv" / "series.csv")["sleeper_displacement_mm"].to_numpy()
+    n = min(len(a), len(b))
+    assert np.max(np.abs(a[:n] - b[:n])) > 0.05, "the dashpots change the sleeper's response (mm)"
+
+
+@pytest.mark.parametrize("script,arg,name", [
+    ("yade_scripts/resistance.py", "shoulder_pressure_coefficient=9.0", "shoulder_pressure_coefficient"),
+    ("yade_scripts/track.py", "ballast_viscous_damping=1.5", "ballast_viscous_damping"),
+])
+def test_switch_out_of_its_physical_range_stops_before_simulation(tmp_path, script, arg, name):
+    out = run_yade(script, "resolution=smoke", f"results_dir={tmp_path}", f"cache_dir={tmp_path / 'cache'}", arg)
+    assert out.returncode == 2 and name in out.stderr, out.stderr[-2000:]
+    assert not (tmp_path / "cache").exists() or not os.listdir(tmp_path / "cache"), "nothing was built"

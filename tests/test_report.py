@@ -320,10 +320,15 @@ def test_numbers_derived_from_the_paper_fits():
 
 def test_closed_loop_record_shows_the_model_error_before_and_after(results_tree, tmp_path):
     # the record calibration/loop.py writes (fixture numbers): the model rerun with the switch on
-    record = {"experiment": "resistance", "effect": "offset", "mechanism": "out-of-plane resistance",
-              "switch": "rail_panel_load_kN", "switch_value": 0.9,
-              "error_before": {"rmse_kN": 19.25, "r2": -49.2}, "error_after": {"rmse_kN": 18.4, "r2": -44.9}}
+    record = {"experiment": "resistance", "effect": "offset", "mechanism": "shoulder ballast on the end faces",
+              "switch": "shoulder_pressure_coefficient", "parameters": {"shoulder_pressure_coefficient": 5.83},
+              "at_bound": True, "rmse_before": 19.25, "rmse_after": 18.4, "r2_before": -49.2, "r2_after": -44.9,
+              "y_column": "resistance_kN", "candidates": []}
     (results_tree / "loop" / "resistance.json").write_text(json.dumps(record))
+    (results_tree / "loop" / "summary.json").write_text(json.dumps({"resistance": record}))
     md, _ = build(results_tree, tmp_path / "report")
-    row = [ln for ln in md.split("## 3.")[1].splitlines() if ln.startswith("| resistance.json")][0]
-    assert "rail_panel_load_kN=0.9 (model rerun)" in row and "19.25" in row and "18.4" in row
+    rows = [ln for ln in md.split("## 3.")[1].splitlines() if ln.startswith("| ")]
+    row = [ln for ln in rows if ln.startswith("| resistance.json")][0]
+    assert "shoulder_pressure_coefficient=5.83 (at its bound) (model rerun)" in row
+    assert "19.25" in row and "18.4" in row
+    assert not any(ln.startswith("| summary.json") for ln in rows), "summary.json is not a record of its own"

@@ -267,10 +267,11 @@ def test_apply_effect_rejects_unknown_effect():
 def test_mechanism_table():
     assert residual.mechanism("specimen", "drift")["switch"] == "bond_viscosity"
     assert residual.mechanism("specimen", "scale")["switch"] == "bond_viscosity"
-    assert residual.mechanism("specimen", "delay")["switch"] == "seating_strain"
+    assert residual.mechanism("specimen", "delay")["switch"] is None  # named, no switch implemented
     assert residual.mechanism("track", "damping")["switch"] == "ballast_viscous_damping"
-    assert residual.mechanism("track", "delay")["switch"] == "subgrade_modulus"
+    assert residual.mechanism("track", "delay")["switch"] is None
     assert residual.mechanism("resistance", "scale")["switch"] == "rail_panel_load_kN"
+    assert residual.mechanism("resistance", "offset")["switch"] == "shoulder_pressure_coefficient"
     other = residual.mechanism("resistance", "harmonic")
     assert other["name"] == "unexplained" and "harmonic" in other["description"]
     assert other["switch"] is None
@@ -314,11 +315,11 @@ def test_cli_round_trip_with_mechanism(resistance_files, capsys):
     assert result["n_points"] == SHAPES["resistance"][1][2]  # simulated grid covers all
     assert len(result["x_range"]) == 2
     assert result["effect"] == "offset"
-    assert result["mechanism"]["switch"] == "rail_panel_load_kN"
+    assert result["mechanism"]["switch"] == "shoulder_pressure_coefficient"
     assert set(result["mechanism"]) == {"name", "description", "switch"}
     assert abs(result["parameters"]["c"] - EFFECTS["resistance"]["offset"]["c"]) < 0.15
     printed = capsys.readouterr().out
-    assert "offset" in printed and "rail_panel_load_kN" in printed
+    assert "offset" in printed and "shoulder_pressure_coefficient" in printed
 
 
 def test_cli_as_module_subprocess(resistance_files):
