@@ -169,3 +169,25 @@ def test_switch_out_of_its_physical_range_stops_before_simulation(tmp_path, scri
     out = run_yade(script, "resolution=smoke", f"results_dir={tmp_path}", f"cache_dir={tmp_path / 'cache'}", arg)
     assert out.returncode == 2 and name in out.stderr, out.stderr[-2000:]
     assert not (tmp_path / "cache").exists() or not os.listdir(tmp_path / "cache"), "nothing was built"
+
+
+def _read_force_chains(path):
+    text = open(path).read().split("\n")
+    n_lines = int(next(ln for ln in text if ln.startswith("LINES")).split()[1])
+    k = text.index(next(ln for ln in text if ln.startswith("SCALARS normal_force_N"))) + 2
+    return n_lines, np.array([float(v) for v in text[k:k + n_lines]])
+
+
+def test_vtk_output_holds_particles_and_force_chains(smoke, tmp_path):
+    _ok(run_yade("yade_scripts/resistance.py", "resolution=smoke", f"results_dir={tmp_path}",
+                 f"cache_dir={smoke['root'] / 'cache'}", "seed=3", "run_name=v", "vtk=True",
+                 "max_displacement_mm=0.6", timeout=600))
+    folder = tmp_path / "resistance" / "v" / "vtk"
+    names = sorted(os.listdir(folder))
+    assert any(n.startswith("bed-spheres.") and n.endswith(".vtu") for n in names), names
+    chains = [n for n in names if n.startswith("forces-") and n.endswith(".vtk")]
+    assert chains, names
+    n_lines, normal = _read_force_chains(folder / chains[-1])
+    assert n_lines == len(normal) > 100, "one cell per contact of the smoke bed"
+    assert normal.max() > 0 and np.all(normal >= 0)
+    assert not any(n.startswith(".vtk-") for n in os.listdir(tmp_path / "resistance")), "the folder was moved in whole"

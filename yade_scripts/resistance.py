@@ -72,7 +72,7 @@ from analysis import resistance as fit_eq1
 from analysis.figures import resistance_figure
 from lib import bed
 from lib import params as lp
-from lib import results, runner, shoulder
+from lib import results, runner, shoulder, vtk_forces
 
 
 def validate(p):
@@ -125,13 +125,17 @@ per_sleeper = bed.SLEEPER_LENGTH_M / model["thickness_m"]  # slice -> whole slee
 O.step()
 sample_steps = max(1, int(round(p["sample_displacement_mm"] * 1e-3 / (p["push_speed_m_s"] * O.dt))))
 vtk_dir = None
+vtk_every = 10  # samples between VTK snapshots
 if p["vtk"]:
     from yade.wrapper import VTKRecorder
 
     vtk_dir = os.path.join(results.repo_root(), p["results_dir"], "resistance", f".vtk-{run_name}-{os.getpid()}")
     os.makedirs(vtk_dir, exist_ok=True)
-    O.engines = O.engines + [VTKRecorder(fileName=os.path.join(vtk_dir, "bed-"), recorders=["spheres", "intr", "clumpId"],
-                                         iterPeriod=10 * sample_steps, label="vtk")]
+    # particles by YADE's recorder; its 'intr' recorder crashes on this scene, so the force chains
+    # are written by lib/vtk_forces.py at the same snapshots (sample())
+    O.engines = O.engines + [VTKRecorder(fileName=os.path.join(vtk_dir, "bed-"), recorders=["spheres", "clumpId"],
+                                         iterPeriod=vtk_every * sample_steps, label="vtk")]
+samples_taken = [0]
 
 
 def end_faces_kN(y_mm):
@@ -143,6 +147,9 @@ def end_faces_kN(y_mm):
 
 
 def sample():
+    if vtk_dir and samples_taken[0] % vtk_every == 0:
+        vtk_forces.write_force_chains(os.path.join(vtk_dir, f"forces-{O.iter:08d}.vtk"), vtk_forces.contact_lines(O))
+    samples_taken[0] += 1
     fx = sum(O.forces.f(m, sync=True)[0] for m in members)
     y_mm = (sleeper.state.pos[0] - x0) * 1e3
     plane_kN, faces_kN = -fx * per_sleeper / 1e3, end_faces_kN(y_mm)
