@@ -13,7 +13,7 @@ ENGINE ?= local
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest
 RESULTS := results
 
-.PHONY: help deps test study specimen resistance thickness speed loop report bed calibrate-specimen bench lab-curve loads clean
+.PHONY: help deps test study specimen resistance thickness speed loop report bed resistance-rate calibrate-specimen bench lab-curve loads clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -21,6 +21,7 @@ help:
 	@echo "make test                the test suite (smoke resolution)"
 	@echo "make specimen            uniaxial compression of the asphalt specimen (default resolution)"
 	@echo "make resistance          longitudinal ballast resistance of a sleeper (default resolution)"
+	@echo "make resistance-rate     the default push (0.02 m/s) against a slower one (RATE_SLOW m/s): same curve within 2 %?"
 	@echo "make thickness           Eq. 2 sleeper load on 8/16/24 cm asphalt beds (Table 4, Figures 12-14)"
 	@echo "make speed               80/120/160 km/h sleeper loads on the 16 cm bed (Figure 16)"
 	@echo "make loop                specimen, resistance, track: residual vs measured -> effect -> mechanism switch calibrated -> error before/after"
@@ -70,6 +71,18 @@ resistance: deps
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
 	$(PY) -m analysis aggregate $(RESULTS)/resistance --runs seed1 --keys $(RESISTANCE_KEYS) \
 	    --out $(RESULTS)/resistance/summary.json
+
+# Is the default push quasi-static? The same bed pushed at RATE_SLOW (m/s), compared with make resistance's
+# run after a 0.5 mm running mean (stick-slip): results/resistance/rate_check.json.
+RATE_SLOW ?= 0.01
+resistance-rate: deps
+	@test -f $(RESULTS)/resistance/seed1/series.csv || $(MAKE) --no-print-directory resistance
+	$(YADE) yade_scripts/resistance.py resolution=default seed=1 push_speed_m_s=$(RATE_SLOW) \
+	    run_name=seed1-push$(RATE_SLOW) results_dir=$(RESULTS)
+	$(PY) -m analysis resistance-rate $(RESULTS)/resistance/seed1/series.csv \
+	    $(RESULTS)/resistance/seed1-push$(RATE_SLOW)/series.csv --json > $(RESULTS)/resistance/rate_check.json.tmp
+	mv $(RESULTS)/resistance/rate_check.json.tmp $(RESULTS)/resistance/rate_check.json
+	@cat $(RESULTS)/resistance/rate_check.json
 
 # The sweeps run as parallel single-thread yade jobs; a failed row fails the target.
 thickness: deps

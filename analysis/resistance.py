@@ -257,7 +257,58 @@ def compare_with_reference(ref_y, ref_q, y, q):
     }
 
 
+def running_mean(y, q, window_mm, at):
+    """Mean of q over the window [y - w/2, y + w/2] (mm) around each displacement ``at`` (mm)."""
+    y, q = _checked(y, q)
+    at = np.asarray(at, float)
+    csum = np.concatenate([[0.0], np.cumsum(q)])
+    lo = np.searchsorted(y, at - window_mm / 2, side="left")
+    hi = np.searchsorted(y, at + window_mm / 2, side="right")
+    count = hi - lo
+    out = np.full(at.shape, np.nan)
+    ok = count > 0
+    out[ok] = (csum[hi[ok]] - csum[lo[ok]]) / count[ok]
+    return out
+
+
+def rate_equivalence(y_fast, q_fast, y_slow, q_slow, window_mm=0.5, y_range=(0.5, 6.0), points=56):
+    """How far a faster push's resistance curve is from a slower push's (the issue's 2 % test).
+
+    Stick-slip makes a single curve noisy at the scale of single contacts, so both
+    curves are first averaged over a ``window_mm`` running window, then compared on
+    ``points`` displacements over ``y_range`` (mm).
+
+    Returns
+    -------
+    dict
+        mean_abs_difference_kN, mean_slow_kN, relative_difference (mean |fast - slow|
+        over mean slow), max_relative_difference (largest |fast - slow| over the mean
+        slow), y_range_mm, window_mm, n_points.
+    """
+    if window_mm <= 0 or y_range[1] <= y_range[0]:
+        raise AnalysisInputError("window_mm must be > 0 and y_range increasing")
+    at = np.linspace(y_range[0], y_range[1], points)
+    fast = running_mean(y_fast, q_fast, window_mm, at)
+    slow = running_mean(y_slow, q_slow, window_mm, at)
+    ok = np.isfinite(fast) & np.isfinite(slow)
+    if ok.sum() < MIN_POINTS:
+        raise AnalysisInputError(f"the two curves overlap on {ok.sum()} of {points} points of {y_range} mm")
+    diff = np.abs(fast[ok] - slow[ok])
+    mean_slow = float(np.mean(slow[ok]))
+    return {"mean_abs_difference_kN": float(diff.mean()), "mean_slow_kN": mean_slow,
+            "relative_difference": float(diff.mean() / abs(mean_slow)),
+            "max_relative_difference": float(diff.max() / abs(mean_slow)),
+            "y_range_mm": list(y_range), "window_mm": window_mm, "n_points": int(ok.sum())}
+
+
 def register_cli(subparsers):
+    rate = subparsers.add_parser("resistance-rate",
+                                 help="compare resistance curves pushed at two rates (the 2 %% equivalence test)")
+    rate.add_argument("fast", help="series.csv of the faster push")
+    rate.add_argument("slow", help="series.csv of the slower push")
+    rate.add_argument("--window-mm", type=float, default=0.5)
+    rate.add_argument("--json", action="store_true", help="print JSON")
+    rate.set_defaults(func=_rate_cli)
     cmd = subparsers.add_parser("fit-resistance",
                                 help="Eq. 1 fit of a longitudinal resistance-displacement curve (Sec. 2.2)")
     cmd.add_argument("file", help="CSV with a header row")
@@ -271,6 +322,14 @@ def register_cli(subparsers):
                                          "same column names")
     cmd.add_argument("--json", action="store_true", help="print JSON")
     cmd.set_defaults(func=_cli)
+
+
+def _rate_cli(args):
+    from analysis.cli import print_result
+
+    curves = [read_columns(path, ["displacement_mm", "resistance_kN"], min_rows=2) for path in (args.fast, args.slow)]
+    print_result(rate_equivalence(*curves[0], *curves[1], window_mm=args.window_mm), args.json)
+    return 0
 
 
 def _cli(args):

@@ -148,3 +148,18 @@ def test_insitu_curve_maximum_is_the_closed_form():
     assert y_star == pytest.approx((0.75 * 30.01 / 17.55) ** 4, rel=1e-9)
     assert q_star == pytest.approx(rs.resistance_model(y_star, *MEASURED), rel=1e-12)
     assert np.all(ic.insitu_curve()["resistance_kN"] <= q_star + 1e-12)
+
+
+def test_rate_equivalence_sees_a_3_percent_shift_through_stick_slip_noise():
+    rng = np.random.default_rng(5)
+    y = np.linspace(0, 6, 1201)
+    base = 3.0 + 1.5 * (1 - np.exp(-y / 0.8))
+    slow = base + rng.normal(0, 0.4, y.size)  # stick-slip scatter ~10 % of Q
+    same = base + rng.normal(0, 0.4, y.size)
+    shifted = 1.03 * base + rng.normal(0, 0.4, y.size)
+    close = rs.rate_equivalence(y, same, y, slow)
+    far = rs.rate_equivalence(y, shifted, y, slow)
+    assert close["relative_difference"] < 0.02 < far["relative_difference"]
+    assert far["relative_difference"] == pytest.approx(0.03, abs=0.012)
+    with pytest.raises(AnalysisInputError):
+        rs.rate_equivalence(y, same, y[y < 0.3], slow[y < 0.3])
