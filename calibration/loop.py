@@ -40,9 +40,11 @@ mechanism without a switch is named, never faked.
 """
 import argparse
 import concurrent.futures
+import contextlib
 import json
 import os
 import sys
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -132,6 +134,12 @@ EXPERIMENTS = {
 SIMULATED_Y = {"track": "ballast_velocity_m_s"}
 
 
+# Model runs at once (--jobs): every run of every experiment takes a slot, so the experiments,
+# their candidates and their scans all share the machine's cores.
+RUN_SLOTS = threading.BoundedSemaphore(2)
+BED_LOCK = threading.Lock()
+
+
 def _abs(path):
     return path if os.path.isabs(path) else os.path.join(ROOT, path)
 
@@ -152,7 +160,9 @@ class Model:
         args = [f"resolution='{self.resolution}'", f"results_dir={self.results}", f"run_name={run_name}",
                 *self.exp.args, *self.settings, *extra]
         try:
-            sweep.run_script(self.exp.script, *args, who=f"loop ({self.exp.name})")
+            with RUN_SLOTS:
+                print(f"loop ({self.exp.name}): run {run_name} {' '.join(extra)}", flush=True)
+                sweep.run_script(self.exp.script, *args, who=f"loop ({self.exp.name})")
         except SystemExit as exc:
             if not tolerate_failure:
                 raise
@@ -161,9 +171,12 @@ class Model:
         return self.series(self.exp.baseline[0], run_name)
 
     def baseline(self):
-        path = self.series(*self.exp.baseline)
-        if not os.path.exists(path):
-            path = self.run(self.exp.baseline[1])
+        # the resistance and track baselines share the settled bed: one builds it, the other waits
+        # for it and loads it from the cache
+        with BED_LOCK if self.exp.name in ("resistance", "track") else contextlib.nullcontext():
+            path = self.series(*self.exp.baseline)
+            if not os.path.exists(path):
+                path = self.run(self.exp.baseline[1])
         return path
 
     def curve(self, series_csv):
@@ -269,26 +282,24 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
     effect = diagnosis["effect"]
     # the mechanisms the effect points to first, then the experiment's other switches
     candidates = sorted(exp.switches, key=lambda name: effect not in SWITCHES[name].signatures)
-    # several candidates: calibrated side by side; one: its scan runs in parallel
-    if len(candidates) > 1 and jobs > 1:
-        with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
-            tried = list(pool.map(lambda name: calibrate(model, SWITCHES[name], s0, mask, max_runs, tag, 1),
-                                  candidates))
-    else:
-        tried = [calibrate(model, SWITCHES[name], s0, mask, max_runs, tag, jobs) for name in candidates]
+    # candidates side by side, each one's scan in parallel: RUN_SLOTS keeps the runs to --jobs
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, len(candidates))) as pool:
+        tried = list(pool.map(lambda name: calibrate(model, SWITCHES[name], s0, mask, max_runs, tag, jobs),
+                              candidates))
     tried = [c for c in tried if c["best"] is not None] + [c for c in tried if c["best"] is None]
     scale = float(np.std(m)) or 1.0
     none_bic = residual.bic(before["rss"], before["n"], 0, scale)
     for c in tried:
         if c["best"] is None:
-            c.update(rmse_after=None, r2_after=None, n_points_after=0, bic=float("inf"))
+            c.update(rmse_after=None, r2_after=None, n_points_after=0, bic=None)  # every run failed
             continue
         # the mean squared error on the points the run covers, over the baseline's n: BICs comparable
         err = _error(m, c["best"]["curve"], mask)
         mse = err["rss"] / max(err["n"], 1)
         c.update(rmse_after=err["rmse"], r2_after=err["r2"], n_points_after=err["n"],
                  bic=residual.bic(mse * before["n"], before["n"], 1, scale))
-    winner = min(tried, key=lambda c: c["bic"]) if tried else None
+    usable = [c for c in tried if c["bic"] is not None]
+    winner = min(usable, key=lambda c: c["bic"]) if usable else None
     chosen = winner if winner and winner["bic"] < none_bic - residual.BIC_MARGIN else None
     after_curve = chosen["best"]["curve"] if chosen else s0
     after = _error(m, after_curve, mask)
@@ -354,17 +365,31 @@ def main(argv=None):
         if not os.path.exists(_abs(path)):
             parser.error(f"--measured {item!r}: no such file")
         measured[name] = _abs(path)
+    global RUN_SLOTS
+    RUN_SLOTS = threading.BoundedSemaphore(max(1, args.jobs))
+    inputs = {name: measured.get(name) or (_track_reference(out_dir) if name == "track" else _abs(EXPERIMENTS[name].measured))
+              for name in args.experiments}
+
+    def one(name):
+        return close_loop(EXPERIMENTS[name], results, args.resolution, inputs[name], args.max_runs, args.jobs,
+                          out_dir, args.tag, args.set)
+
+    # the experiments side by side too (the slots bound the runs)
+    with concurrent.futures.ThreadPoolExecutor(max_workers=len(args.experiments)) as pool:
+        records = dict(zip(args.experiments, pool.map(one, args.experiments)))
     summary = {}
-    for name in args.experiments:
-        exp = EXPERIMENTS[name]
-        csv = measured.get(name) or (_track_reference(out_dir) if name == "track" else _abs(exp.measured))
-        rec = close_loop(exp, results, args.resolution, csv, args.max_runs, args.jobs, out_dir, args.tag, args.set)
+    for name, rec in records.items():
         summary[name] = {k: rec[k] for k in ("effect", "mechanism", "switch", "parameters", "at_bound", "rmse_before",
                                              "rmse_after", "r2_before", "r2_after", "measured", "figure")}
         print(f"loop {name}: effect {rec['effect']}, mechanism {rec['mechanism']} {rec['parameters']}; "
               f"RMSE {rec['rmse_before']:.4g} -> {rec['rmse_after']:.4g}, R2 {rec['r2_before']:.3f} -> "
               f"{rec['r2_after']:.3f}", flush=True)
-    write_json(os.path.join(out_dir, "summary.json"), summary)
+    # experiments looped earlier (another invocation) keep their entries
+    previous = os.path.join(out_dir, "summary.json")
+    if os.path.exists(previous):
+        with open(previous) as stream:
+            summary = {**json.load(stream), **summary}
+    write_json(previous, summary)
     json.dump(summary, sys.stdout, indent=2, default=float)
     sys.stdout.write("\n")
 
