@@ -55,7 +55,7 @@ sys.path.insert(0, ROOT)
 from analysis import residual  # noqa: E402
 from analysis.figures import loop_figure  # noqa: E402
 from analysis.io import read_columns, write_json  # noqa: E402
-from lib import sweep  # noqa: E402
+from lib import shoulder, sweep  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -78,7 +78,7 @@ class Switch:
     def from_u(self, u):
         if u == 0:
             return 0.0
-        return 1.0 / u if self.inverse else float(u)
+        return float(f"{1.0 / u:.12g}") if self.inverse else float(u)  # 1e5, not 99999.99999999999
 
     def u_bounds(self):
         lo, hi = self.bounds
@@ -105,10 +105,10 @@ SWITCHES = {
     "bond_viscosity": Switch("bond_viscosity", "loading-rate dependence of the asphalt mortar",
                              (1e2, 1e7), 1e3, "N*s/m", inverse=True, signatures=("scale", "drift", "damping"),
                              grid=(2e2, 1e3, 5e3, 1e5)),
-    # Resistance: lib/shoulder.py; K from 0 to Rankine's passive value for 45 deg.
+    # Resistance: lib/shoulder.py; K from 0 to Rankine's passive value for 45 deg (the script's own bounds).
     "shoulder_pressure_coefficient": Switch(
         "shoulder_pressure_coefficient", "shoulder ballast on the sleeper's out-of-plane end faces",
-        (0.0, 5.83), 1.0, "-", signatures=("offset", "drift")),
+        shoulder.PRESSURE_COEFFICIENT_BOUNDS, 1.0, "-", signatures=("offset", "drift")),
     # Resistance: rails (2 x 60 kg/m over 0.67 m) and fastenings ~0.9 kN per sleeper; up to 3 kN
     # (heavier rail, an extra panel share).
     "rail_panel_load_kN": Switch("rail_panel_load_kN", "rail panel dead load on the sleepers",

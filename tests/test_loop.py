@@ -95,3 +95,8 @@ def test_loop_finds_an_undeclared_rate_effect_in_the_specimen(tmp_path):
     # every run is on record, the baseline first
     runs = record["candidates"][0]["runs"]
     assert runs[0]["series"] == "baseline" and len(runs) >= 3
+
+
+def test_loop_bounds_are_the_models_own():
+    # a value the loop may choose must be one the script accepts
+    assert loop.SWITCHES["shoulder_pressure_coefficient"].bounds == shoulder.PRESSURE_COEFFICIENT_BOUNDS
