@@ -26,8 +26,11 @@ their sum (``resistance_kN``).
 
 The paper pushes at 1 mm/s. That is ~6 s of simulated time; ``push_speed_m_s``
 defaults to a 20x faster push (still quasi-static: Cundall damping 0.3, the
-absorbing bands off). That the faster push gives the same curve within 2 % is
-not shown yet; run ``push_speed_m_s=0.001`` to compare.
+absorbing bands off). It does not give the same curve within 2 %: ``make
+resistance-rate`` (default resolution, seed 1) against a 0.01 m/s push measured a
+mean level 2.8 % lower (2.77 vs 2.85 kN over 0.5-6 mm), more scatter (std 0.69
+vs 0.46 kN: stick-slip events are sharper) and a mean |difference| of 7.1 % of Q
+after a 0.5 mm running mean. Run ``push_speed_m_s=0.001`` for the paper's rate.
 
 Run:   yade -n -x yade_scripts/resistance.py [name=value ...]
 Writes results/resistance/<run>/{series.csv, params.json, summary.json, resistance.png[, vtk/]}.
