@@ -629,6 +629,14 @@ MECHANISMS = {
                                "layer moduli are calibration values, calibration/bed/parameters.json)",
                 "switch": None,
             },
+            "offset": {
+                "name": "steady sinking in the reference (ratcheting settlement)",
+                "description": "the reference velocity has a non-zero mean: the paper's Table 4 fit "
+                               "-A(1 - cos 2 pi f t) has mean -A, a settlement of A/f per load cycle "
+                               "(calibration/track/README.md), where the model's bed moves down and "
+                               "back; no model switch adds a settlement rate of centimetres per cycle",
+                "switch": None,
+            },
             "harmonic": {
                 "name": "unmodelled resonance",
                 "description": "a periodic component at a frequency the model does not "
