@@ -1,7 +1,7 @@
 """Close the loop: residual -> missing effect -> add the mechanism -> error before and after.
 
     /usr/bin/python3 -m calibration.loop [--experiments specimen resistance track] [--results results]
-        [--resolution default] [--measured EXPERIMENT=CSV ...] [--max-runs 3] [--jobs 2]
+        [--resolution default] [--measured EXPERIMENT=CSV ...] [--max-runs 2] [--jobs 2] [--set NAME=VALUE ...]
 
 For each experiment that has a measured (or reference) curve:
 
@@ -13,13 +13,14 @@ For each experiment that has a measured (or reference) curve:
    effect points to in that experiment.
 2. **Mechanisms.** Every model switch of the experiment (``SWITCHES``) is a
    candidate, those the diagnosed effect points to first. Each candidate's
-   parameter is calibrated by Gauss-Newton steps on the model itself: a probe
-   run at a first-guess value gives the curve's sensitivity to the parameter
-   (finite difference against the baseline), the least-squares step against
-   the residual gives the next value (clipped to the parameter's physical
-   bounds), and the model is rerun there, up to ``--max-runs`` runs per
-   candidate. A parameter whose response is closer to linear in its inverse
-   (a viscosity: the relaxation rate goes as 1/eta) is stepped in the inverse.
+   parameter is calibrated on the model itself: a probe run at a first-guess
+   value (or a scan of a few values, where the response is not monotonic)
+   gives the curve's sensitivity to the parameter (the secant through the two
+   runs nearest the best one), the least-squares step against the residual
+   gives the next value (clipped to the parameter's physical bounds), and the
+   model is rerun there, ``--max-runs`` times after the scan. A parameter whose
+   response is closer to linear in its inverse (a viscosity: the relaxation
+   rate goes as 1/eta) is stepped in the inverse.
 3. **Choice.** The candidate with the lowest BIC of its best rerun wins,
    provided it beats the baseline by the residual analysis' BIC margin;
    otherwise the loop reports ``none``. A parameter that ends on its physical
