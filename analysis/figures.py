@@ -149,7 +149,8 @@ def speed_spectra_figure(spectra_by_kmh, path, title="ballast acceleration spect
     _save(fig, path)
 
 
-def loop_figure(x, measured, baseline, after, x_label, y_label, path, title="closed loop", after_label="with the effect"):
+def loop_figure(x, measured, baseline, after, x_label, y_label, path, title="closed loop", after_label="with the effect",
+                after_residual_label="residual after"):
     """Measured vs baseline vs the model with the chosen mechanism, and the residuals before and after.
 
     All curves are on the measured grid ``x`` (NaN where a run does not reach).
@@ -163,7 +164,7 @@ def loop_figure(x, measured, baseline, after, x_label, y_label, path, title="clo
     top.legend(fontsize=8)
     bottom.axhline(0, color="0.6", lw=0.8)
     bottom.plot(x, measured - baseline, "-", color="tab:blue", label="residual before")
-    bottom.plot(x, measured - after, "--", color="tab:red", label="residual after")
+    bottom.plot(x, measured - after, "--", color="tab:red", label=after_residual_label)
     bottom.set_xlabel(x_label)
     bottom.set_ylabel(f"measured - model ({y_label})")
     bottom.legend(fontsize=8)

@@ -320,14 +320,17 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
         "candidates": [{k: v for k, v in c.items() if k != "best"} for c in tried],
     }
     os.makedirs(out_dir, exist_ok=True)
+    residual_label = "residual after"
     if chosen:
         label, shown = f"{chosen['switch']}={chosen['value']:.4g}", after_curve
     elif winner:  # show the best that was tried, and say it was not chosen
         label, shown = f"best tried, not chosen: {winner['switch']}={winner['value']:.4g}", winner["best"]["curve"]
+        residual_label = "residual, best tried (not chosen)"
     else:
         label, shown = "no mechanism could be run", s0
     loop_figure(model.xm[mask], m[mask], s0[mask], shown[mask], exp.x, exp.y,
-                os.path.join(out_dir, f"{exp.name}.png"), title=f"closed loop: {exp.name}", after_label=label)
+                os.path.join(out_dir, f"{exp.name}.png"), title=f"closed loop: {exp.name}", after_label=label,
+                after_residual_label=residual_label)
     record["figure"] = f"{exp.name}.png"
     write_json(os.path.join(out_dir, f"{exp.name}.json"), record)
     return record
