@@ -234,6 +234,10 @@ def build(p, bed_cal, asphalt_cal, rng, cache_dir):
     with open(meta_path + ".tmp", "w") as stream:
         json.dump(info, stream, default=float)
     os.replace(meta_path + ".tmp", meta_path)
+    # Go on from the saved scene, as every later run will: a run that builds the bed and one that
+    # loads it must start from the same state (measured at default: the resistance of the run that
+    # built the bed, Q0 2.25 kN / RMSE 19.23 kN, differed from the same run on the cached bed, 2.12 / 19.13).
+    O.load(cached)
     info["from_cache"] = False
     return info
 
