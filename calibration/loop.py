@@ -55,7 +55,7 @@ sys.path.insert(0, ROOT)
 
 from analysis import residual  # noqa: E402
 from analysis.figures import loop_figure  # noqa: E402
-from analysis.io import read_columns, write_json  # noqa: E402
+from analysis.io import read_columns, write_csv, write_json  # noqa: E402
 from lib import shoulder, sweep  # noqa: E402
 
 
@@ -181,13 +181,14 @@ class Model:
         return path
 
     def curve(self, series_csv):
-        """The simulated curve on the measured x grid (NaN outside its range)."""
+        """The simulated curve on the measured x grid (NaN outside its range).
+
+        The same interpolant as the residual analysis (monotone cubic), so the
+        loop's errors and the diagnosis' agree.
+        """
         xs, ys = read_columns(series_csv, [self.exp.x, self.y_sim], min_rows=2)
-        order = np.argsort(xs, kind="stable")
-        xs, ys = xs[order], ys[order]
-        out = np.interp(self.xm, xs, ys)
-        out[(self.xm < xs[0]) | (self.xm > xs[-1])] = np.nan
-        return out
+        curve = residual.SimulatedCurve(xs, ys)
+        return np.where(curve.outside(self.xm), np.nan, curve(self.xm))
 
 
 def _error(m, s, mask):
@@ -340,12 +341,9 @@ def _track_reference(out_dir):
     from calibration.track.table4 import reference_curves
 
     path = os.path.join(out_dir, "track_reference.csv")
-    os.makedirs(out_dir, exist_ok=True)
-    tmp = path + ".tmp"
     # the paper's Table 4 velocity fits v = -A(1 - cos 2 pi f t): a reference, not measured data
     # (calibration/track/README.md)
-    reference_curves().to_csv(tmp, index=False)
-    os.replace(tmp, path)
+    write_csv(path, reference_curves())
     return path
 
 

@@ -78,11 +78,16 @@ def end_face_resistance_kN(displacement_mm, pressure_coefficient, friction, unit
     F = 2 * friction * N * tanh(y / y_m), N from :func:`end_face_normal_force_N`.
     Zero when ``pressure_coefficient`` is 0. Works on scalars and arrays.
     """
-    if mobilisation_mm <= 0:
-        raise ValueError(f"mobilisation_mm must be > 0, got {mobilisation_mm}")
     if friction < 0:
         raise ValueError(f"friction must be >= 0, got {friction}")
     normal = end_face_normal_force_N(pressure_coefficient, unit_weight_N_m3, top_width_m, bottom_width_m,
                                      height_m, buried_depth_m, heap_m)
+    return 2.0 * friction * normal * mobilised_fraction(displacement_mm, mobilisation_mm) / 1e3
+
+
+def mobilised_fraction(displacement_mm, mobilisation_mm=MOBILISATION_MM):
+    """Fraction (0-1) of the end-face friction mobilised at a displacement (mm): tanh(y / y_m)."""
+    if mobilisation_mm <= 0:
+        raise ValueError(f"mobilisation_mm must be > 0, got {mobilisation_mm}")
     y = np.asarray(displacement_mm, dtype=float)
-    return 2.0 * friction * normal * np.tanh(np.maximum(y, 0.0) / mobilisation_mm) / 1e3
+    return np.tanh(np.maximum(y, 0.0) / mobilisation_mm)

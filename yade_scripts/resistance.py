@@ -141,12 +141,16 @@ if p["vtk"]:
 samples_taken = [0]
 
 
+# fully mobilised end-face friction (kN): constant, the normal force does not change in the push
+end_faces_max_kN = float(shoulder.end_face_resistance_kN(
+    np.inf, p["shoulder_pressure_coefficient"], bed_cal["sleeper_friction"],
+    bed_cal["ballast_bulk_density_kg_m3"] * shoulder.GRAVITY_M_S2, bed.SLEEPER_TOP_WIDTH_M,
+    bed.SLEEPER_BOTTOM_WIDTH_M, bed.SLEEPER_HEIGHT_M, bed.BURIED_DEPTH_M,
+    mobilisation_mm=p["shoulder_mobilisation_mm"]))
+
+
 def end_faces_kN(y_mm):
-    return float(shoulder.end_face_resistance_kN(
-        y_mm, p["shoulder_pressure_coefficient"], bed_cal["sleeper_friction"],
-        bed_cal["ballast_bulk_density_kg_m3"] * shoulder.GRAVITY_M_S2, bed.SLEEPER_TOP_WIDTH_M,
-        bed.SLEEPER_BOTTOM_WIDTH_M, bed.SLEEPER_HEIGHT_M, bed.BURIED_DEPTH_M,
-        mobilisation_mm=p["shoulder_mobilisation_mm"]))
+    return end_faces_max_kN * float(shoulder.mobilised_fraction(y_mm, p["shoulder_mobilisation_mm"]))
 
 
 def sample():
@@ -202,7 +206,7 @@ summary = {
     "thickness_m": model["thickness_m"], "settled_from_cache": model["from_cache"],
     "rail_panel_load_kN": p["rail_panel_load_kN"], "rail_panel_settle_steps": rail_panel["settle_steps"],
     "shoulder_pressure_coefficient": p["shoulder_pressure_coefficient"],
-    "end_face_resistance_max_kN": end_faces_kN(1e9),
+    "end_face_resistance_max_kN": end_faces_max_kN,
     "settle_steps": model.get("settle_steps"), "dt_s": O.dt, "dt_over_critical": p["dt_safety"],
     "steps": int(rows[-1]["iteration"]), "build_time_s": build_time, "loop_time_s": loop_time,
     "wall_time_s": time.time() - wall_start,
