@@ -13,7 +13,7 @@ ENGINE ?= local
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest
 RESULTS := results
 
-.PHONY: help deps test study specimen resistance thickness speed loop report bed resistance-rate calibrate-specimen bench lab-curve loads clean
+.PHONY: help deps test study specimen resistance thickness speed loop report bed resistance-rate calibrate-specimen calibrate-resistance bench lab-curve loads clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -28,6 +28,7 @@ help:
 	@echo "make report              report/index.html and report/summary.md: the paper's numbers beside ours"
 	@echo "make bed                 build, settle and draw the 16 cm bed (Figure 9)"
 	@echo "make calibrate-specimen  recalibrate the specimen bond parameters against the lab curve"
+	@echo "make calibrate-resistance  recalibrate the ballast contact friction against the in-situ resistance curve"
 	@echo "make bench               speed figures (printed, and written to results/bench.json)"
 	@echo "make lab-curve           rebuild the reference curves from the paper's published fits"
 	@echo "make loads               regenerate the synthesized 80/120/160 km/h load files"
@@ -64,7 +65,7 @@ specimen: deps
 	$(PY) -m analysis aggregate $(RESULTS)/specimen --runs seed1 seed2 seed3 seed4 --keys $(SPECIMEN_KEYS) \
 	    --out $(RESULTS)/specimen/summary.json
 
-RESISTANCE_KEYS := Q0_kN B Z C N r2_fit r2_vs_measured rmse_vs_measured_kN peak_resistance_kN resistance_at_2mm_kN \
+RESISTANCE_KEYS := Q0_kN B Z C N r2_fit r2_vs_measured rmse_vs_measured_kN correlation_vs_measured ballast_friction peak_resistance_kN resistance_at_2mm_kN \
 	n_ballast n_asphalt n_subgrade wall_time_s particle_steps_per_s
 resistance: deps
 	$(PY) -m lib.sweep yade_scripts/resistance.table yade_scripts/resistance.py --experiment resistance \
@@ -113,6 +114,10 @@ bed: deps
 
 calibrate-specimen: deps
 	$(PY) -m calibration.specimen.calibrate
+
+# The ballast's contact friction against the in-situ resistance curve (default resolution, ~15 min).
+calibrate-resistance: deps
+	$(PY) -m calibration.resistance.calibrate --results $(RESULTS)
 
 # Regenerate the reference curves rebuilt from the paper's published fits, and the synthesized loads.
 lab-curve:

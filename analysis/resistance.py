@@ -45,7 +45,7 @@ parameter is determined. When an exponent is fitted the softening term is kept
 the higher power, Z > 1/N.
 """
 import numpy as np
-from scipy import linalg, optimize
+from scipy import linalg, optimize, stats
 
 from analysis.io import AnalysisInputError, checked_pair, read_columns
 from analysis.stress_strain import r_squared
@@ -241,18 +241,24 @@ def compare_with_reference(ref_y, ref_q, y, q):
     -------
     dict
         r2_vs_measured (1 - SS_res/SS_tot about the reference's mean over the
-        overlap), rmse_vs_measured_kN, n (reference points in the overlap);
-        NaN scores when fewer than ``MIN_POINTS`` points overlap.
+        overlap), rmse_vs_measured_kN, correlation_vs_measured (Pearson's r
+        over the overlap: the shape agreement, blind to level and scale, which
+        is what the paper's "correlation 0.925" can be compared with),
+        n (reference points in the overlap); NaN scores when fewer than
+        ``MIN_POINTS`` points overlap.
     """
     ref_y, ref_q = _checked(ref_y, ref_q, "reference")
     y, q = _checked(y, q)
     sel = (ref_y >= y[0]) & (ref_y <= y[-1])
     if sel.sum() < MIN_POINTS:
-        return {"r2_vs_measured": float("nan"), "rmse_vs_measured_kN": float("nan"), "n": int(sel.sum())}
+        return {"r2_vs_measured": float("nan"), "rmse_vs_measured_kN": float("nan"),
+                "correlation_vs_measured": float("nan"), "n": int(sel.sum())}
     predicted = np.interp(ref_y[sel], y, q)
+    flat = np.ptp(predicted) == 0 or np.ptp(ref_q[sel]) == 0
     return {
         "r2_vs_measured": r_squared(ref_q[sel], predicted),
         "rmse_vs_measured_kN": float(np.sqrt(np.mean((ref_q[sel] - predicted) ** 2))),
+        "correlation_vs_measured": float("nan") if flat else float(stats.pearsonr(ref_q[sel], predicted)[0]),
         "n": int(sel.sum()),
     }
 

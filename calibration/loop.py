@@ -70,6 +70,13 @@ class Switch:
     inverse: bool = False  # step in 1/value (a viscosity: the relaxation rate is ~ 1/eta)
     signatures: tuple = ()  # residual effects this mechanism produces
     grid: tuple = ()  # values scanned first when the response is not monotonic (default: the probe alone)
+    override: bool = False  # a calibration-file value, passed through calibration_overrides, not a script parameter
+
+    def argument(self, value):
+        """The script argument that sets the parameter to ``value``."""
+        if self.override:
+            return f"calibration_overrides={{{self.name!r}: {value!r}}}"
+        return f"{self.name}={value!r}"
 
     def to_u(self, value):
         if value == 0:
@@ -205,7 +212,7 @@ def _score(m, curve, mask):
     return err["rss"] / max(err["n"], 1)
 
 
-def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1):
+def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1, baseline_value=0.0):
     """Calibrate one switch on the model; returns its runs and the best one.
 
     A scan of ``switch.grid`` (or the probe alone), then Gauss-Newton steps
@@ -214,17 +221,19 @@ def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1):
     baseline curve on the measured grid and ``mask`` its overlap with the
     measured curve; a run must cover 80 % of it. A run that fails (the model
     blew up, or a specimen never softened) is recorded and left out.
+    ``baseline_value`` is the parameter's value in the baseline run (0: the
+    switch is off there); the baseline is not a candidate of the result.
     """
     m = model.ym
     lo_u, hi_u = switch.u_bounds()
-    runs = [{"value": 0.0, "u": 0.0, "curve": s0}]
+    baseline = {"value": baseline_value, "u": switch.to_u(baseline_value), "curve": s0}
+    runs = [baseline]
     failed = []
     counter = iter(range(1, 10 ** 6))
 
     def evaluate(u):
         value = switch.from_u(u)
-        path = model.run(f"loop-{tag}{switch.name}-{next(counter)}", f"{switch.name}={value!r}",
-                         tolerate_failure=True)
+        path = model.run(f"loop-{tag}{switch.name}-{next(counter)}", switch.argument(value), tolerate_failure=True)
         if path is None:
             return {"value": value, "u": u, "failed": True}
         curve = model.curve(path)
@@ -258,7 +267,7 @@ def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1):
         if any(abs(u_new - q["u"]) <= 1e-3 * abs(hi_u - lo_u) for q in runs + failed):
             break  # the step lands on a value already run (or a bound already reached)
         record(evaluate(u_new))
-    switched = [r for r in runs if r["u"] != 0.0]
+    switched = [r for r in runs if r is not baseline]
     summary = {"switch": switch.name, "mechanism": switch.mechanism, "unit": switch.unit,
                "bounds": list(switch.bounds), "failed_runs": [{k: v for k, v in f.items() if k != "u"} for f in failed]}
     if not switched:

@@ -66,6 +66,7 @@ from yade.wrapper import (
 )
 
 from lib import bonds, gradation, packing, results, runner, shapes
+from lib import params as lp
 
 SLEEPER_SPACING_M = 0.67
 BURIED_DEPTH_M = 0.185
@@ -88,7 +89,24 @@ DROP_TRIES = 40  # drop positions tried per clump (the lowest landing wins): den
 # density that gives the declared bulk density; masses are rescaled to the exact
 # bulk density once the ballast has settled.
 BALLAST_SOLID_FRACTION_2D = 0.8
-DEPOSITION_FRICTION = 0.1  # ballast friction coefficient while it is deposited (restored afterwards)
+DEPOSITION_FRICTION = 0.1  # ballast friction coefficient while it is deposited
+# Ballast friction while the sleepers are seated and the bed settles. Fixed, so that the cached
+# bed does not depend on the calibrated test friction (``ballast_friction``), which is set on the
+# settled bed by every run (:func:`set_ballast_friction`).
+PREPARATION_FRICTION = 0.7
+# Bed calibration entries that do not shape the settled bed (left out of its cache key).
+TEST_TIME_KEYS = ("ballast_friction",)
+# Physical range of the ballast's contact friction coefficient: granite on granite measures 0.6-0.8;
+# DEM studies of ballast use 0.5-0.9 for the grain contacts; above tan 45 deg = 1 the contact law,
+# not the rock, would be doing the work of shape interlocking.
+BALLAST_FRICTION_BOUNDS = (0.4, 1.0)
+
+
+def check_calibration(bed_cal):
+    """Refuse bed calibration values outside their physical range (before any simulation)."""
+    lo, hi = BALLAST_FRICTION_BOUNDS
+    lp.require(lo <= bed_cal["ballast_friction"] <= hi, "bed_calibration:ballast_friction",
+               f"must lie in [{lo}, {hi}], got {bed_cal['ballast_friction']}")
 POCKET_CLEARANCE_M = 0.002  # gap left around a sleeper when its pocket is excavated
 SETTLE_DAMPING = 0.3  # local damping while preparing the bed: lower lets the pile collapse and settle sooner (0.7 crept for seconds)
 
@@ -155,8 +173,10 @@ def layout(resolution, asphalt_thickness_m, rng, n_shapes=5):
 def cache_key(p, bed_cal, asphalt_cal):
     """Hash of everything that shapes the settled bed."""
     keys = ("resolution", "asphalt_thickness_m", "seed", "settle_unbalanced", "settle_velocity_m_s")
-    blob = json.dumps({"p": {k: p[k] for k in keys}, "bed": bed_cal, "asphalt": asphalt_cal,
-                       "version": 13}, sort_keys=True, default=float)
+    bed = {k: v for k, v in bed_cal.items() if k not in TEST_TIME_KEYS and not k.startswith("_")}
+    asphalt = {k: v for k, v in asphalt_cal.items() if not k.startswith("_")}
+    blob = json.dumps({"p": {k: p[k] for k in keys}, "bed": bed, "asphalt": asphalt,
+                       "version": 14}, sort_keys=True, default=float)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 
@@ -225,6 +245,7 @@ def build(p, bed_cal, asphalt_cal, rng, cache_dir):
         with open(meta_path) as stream:
             info = json.load(stream)
         info["from_cache"] = True  # the saved scene carries its engines
+        set_ballast_friction(info, bed_cal["ballast_friction"], p["settle_unbalanced"])
         return info
     info = _build_fresh(p, bed_cal, asphalt_cal, rng)
     _settle(p, info)
@@ -239,7 +260,32 @@ def build(p, bed_cal, asphalt_cal, rng, cache_dir):
     # built the bed, Q0 2.25 kN / RMSE 19.23 kN, differed from the same run on the cached bed, 2.12 / 19.13).
     O.load(cached)
     info["from_cache"] = False
+    set_ballast_friction(info, bed_cal["ballast_friction"], p["settle_unbalanced"])
     return info
+
+
+def set_ballast_friction(info, friction, settle_unbalanced, max_steps=50000):
+    """Give the settled bed's ballast its test friction coefficient (``ballast_friction``).
+
+    Contacts take the smaller of their two materials' angles (Ip2's rule), so
+    ballast-sleeper contacts keep the sleeper's friction unless the ballast's is
+    lower, and ballast-asphalt contacts the asphalt's. A lower friction than the
+    bed was prepared with lets some contacts slide: the bed then settles again
+    (unbalanced force below ``settle_unbalanced``) before the test. Records the
+    value and the settle steps in ``info``.
+    """
+    if not 0 < friction <= 2:
+        raise ValueError(f"ballast_friction must lie in (0, 2], got {friction}")
+    material = O.materials[info["materials"]["ballast"]]
+    lowered = friction < math.tan(material.frictionAngle) - 1e-12
+    material.frictionAngle = math.atan(friction)
+    _refresh_friction()
+    start = O.iter
+    if lowered:
+        while utils.unbalancedForce() > settle_unbalanced and O.iter - start < max_steps:
+            O.run(1000, True)
+    info["ballast_friction"] = friction
+    info["ballast_friction_settle_steps"] = O.iter - start
 
 
 def _build_fresh(p, bed_cal, asphalt_cal, rng):
@@ -251,7 +297,7 @@ def _build_fresh(p, bed_cal, asphalt_cal, rng):
     asphalt_young = bed_cal["asphalt_modulus_Pa"] * t / res["asphalt_radius_m"]
 
     mats = {
-        "ballast": _layer_material(bed_cal["ballast_modulus_Pa"], t, ballast_r, bed_cal["ballast_friction"],
+        "ballast": _layer_material(bed_cal["ballast_modulus_Pa"], t, ballast_r, PREPARATION_FRICTION,
                                    bed_cal["ballast_stiffness_ratio_ks_kn"], "ballast"),
         "asphalt": _layer_material(bed_cal["asphalt_modulus_Pa"], t, res["asphalt_radius_m"],
                                    bed_cal["asphalt_friction"], asphalt_cal["stiffness_ratio_ks_kn"], "asphalt",

@@ -65,6 +65,21 @@ def test_resistance_positive_growing_and_fitted(smoke):
         assert key in summary
 
 
+def test_ballast_friction_is_set_on_the_cached_bed_and_raises_the_resistance(smoke):
+    common = ["resolution=smoke", f"results_dir={smoke['root']}", f"cache_dir={smoke['root'] / 'cache'}", "seed=3",
+              "max_displacement_mm=3"]
+    summaries, mean_q = {}, {}
+    for run, friction in (("rlo", 0.5), ("rhi", 1.0)):
+        _ok(run_yade("yade_scripts/resistance.py", *common, f"run_name={run}",
+                     f"calibration_overrides={{'ballast_friction': {friction}}}", timeout=900))
+        summaries[run] = json.loads((smoke["root"] / "resistance" / run / "summary.json").read_text())
+        s = pd.read_csv(smoke["root"] / "resistance" / run / "series.csv")
+        mean_q[run] = s["resistance_kN"][(s["displacement_mm"] > 0.5) & (s["displacement_mm"] <= 3.0)].mean()
+    assert all(v["settled_from_cache"] for v in summaries.values()), "a new test friction needs no new bed"
+    assert (summaries["rlo"]["ballast_friction"], summaries["rhi"]["ballast_friction"]) == (0.5, 1.0)
+    assert mean_q["rhi"] > 1.1 * mean_q["rlo"], f"friction 1.0 vs 0.5: {mean_q['rhi']:.2f} vs {mean_q['rlo']:.2f} kN"
+
+
 @pytest.mark.xfail(strict=True, reason="issue 3 target not reached: the smoke resistance curve is stick-slip noise "
                    "around ~1 kN (a handful of crib contacts), and Eq. 1 fits it with R2 ~0.1-0.2")
 def test_resistance_eq1_fits_own_curve(smoke):
@@ -164,6 +179,7 @@ def test_ballast_dashpots_switch_reforms_the_contacts_and_changes_the_response(s
 @pytest.mark.parametrize("script,arg,name", [
     ("yade_scripts/resistance.py", "shoulder_pressure_coefficient=9.0", "shoulder_pressure_coefficient"),
     ("yade_scripts/track.py", "ballast_viscous_damping=1.5", "ballast_viscous_damping"),
+    ("yade_scripts/resistance.py", "calibration_overrides={'ballast_friction': 1.5}", "ballast_friction"),
 ])
 def test_switch_out_of_its_physical_range_stops_before_simulation(tmp_path, script, arg, name):
     out = run_yade(script, "resolution=smoke", f"results_dir={tmp_path}", f"cache_dir={tmp_path / 'cache'}", arg)

@@ -97,6 +97,17 @@ def test_compare_with_reference_uses_the_overlap_only():
     assert shifted["rmse_vs_measured_kN"] == pytest.approx(1.0) and shifted["r2_vs_measured"] < 1.0
 
 
+def test_correlation_sees_shape_not_level():
+    y, q = noisy_curve(MEASURED, noise=0.0)
+    fifth = rs.compare_with_reference(y, q, y, 0.2 * q)  # the shape at a fifth of the level
+    assert fifth["correlation_vs_measured"] == pytest.approx(1.0)
+    assert fifth["r2_vs_measured"] < 0, "far off in value"
+    mirrored = rs.compare_with_reference(y, q, y, -q)
+    assert mirrored["correlation_vs_measured"] == pytest.approx(-1.0)
+    flat = rs.compare_with_reference(y, q, y, np.full_like(q, 3.0))
+    assert np.isnan(flat["correlation_vs_measured"]), "no correlation of a constant"
+
+
 def _run(*args):
     return subprocess.run([sys.executable, "-m", "analysis", "fit-resistance", *args],
                           capture_output=True, text=True, cwd=ROOT)

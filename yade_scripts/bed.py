@@ -50,6 +50,7 @@ try:
     lp.choice(p, "resolution", tuple(bed.RESOLUTIONS))
     lp.positive(p, "asphalt_thickness_m", "settle_unbalanced", "settle_velocity_m_s", "dt_safety")
     bed_cal = lp.load_calibration(p["bed_calibration"], "bed_calibration", results.repo_root())
+    bed.check_calibration(bed_cal)
     asphalt_cal = lp.load_calibration(p["asphalt_calibration"], "asphalt_calibration", results.repo_root())
 except lp.ParameterError as exc:
     print(f"bed: bad parameter: {exc}", file=sys.stderr)

@@ -95,6 +95,7 @@ def validate(p):
     lp.require(p["push_speed_m_s"] <= 0.5, "push_speed_m_s", f"must be <= 0.5 m/s (quasi-static), got {p['push_speed_m_s']}")
     bed_cal = lp.load_calibration(p["bed_calibration"], "bed_calibration", results.repo_root(),
                                   p["calibration_overrides"])
+    bed.check_calibration(bed_cal)
     return bed_cal, lp.load_calibration(p["asphalt_calibration"], "asphalt_calibration", results.repo_root())
 
 
@@ -199,6 +200,7 @@ summary = {
     "asphalt_thickness_m": p["asphalt_thickness_m"], "push_speed_m_s": p["push_speed_m_s"],
     "Q0_kN": fit["Q0_kN"], "B": fit["B"], "Z": fit["Z"], "C": fit["C"], "N": fit["N"], "r2_fit": fit["r2"],
     "r2_vs_measured": versus["r2_vs_measured"], "rmse_vs_measured_kN": versus["rmse_vs_measured_kN"],
+    "correlation_vs_measured": versus["correlation_vs_measured"], "ballast_friction": model["ballast_friction"],
     "peak_resistance_kN": float(series["resistance_kN"].max()),
     "resistance_at_2mm_kN": float(np.interp(2.0, series["displacement_mm"], series["resistance_kN"])),
     "n_ballast": model["n_ballast"], "n_ballast_disks": model["n_ballast_disks"], "n_asphalt": model["n_asphalt"],
@@ -223,5 +225,5 @@ with results.RunFolder(p["results_dir"], "resistance", run_name) as out:
     if vtk_dir:
         os.replace(vtk_dir, out.file("vtk"))
 print(f"resistance: Q(2 mm) {summary['resistance_at_2mm_kN']:.2f} kN, peak {summary['peak_resistance_kN']:.2f} kN; "
-      f"R2 vs measured {versus['r2_vs_measured']:.3f}, RMSE {versus['rmse_vs_measured_kN']:.2f} kN; "
+      f"R2 vs measured {versus['r2_vs_measured']:.3f}, r {versus['correlation_vs_measured']:.3f}, RMSE {versus['rmse_vs_measured_kN']:.2f} kN; "
       f"{summary['steps']} steps in {summary['wall_time_s']:.1f} s -> {out.final}")

@@ -147,6 +147,7 @@ def validate(p):
         f = f * np.clip(t / RAMP_S, 0.0, 1.0)
     bed_cal = lp.load_calibration(p["bed_calibration"], "bed_calibration", results.repo_root(),
                                   p["calibration_overrides"])
+    bed.check_calibration(bed_cal)
     asphalt_cal = lp.load_calibration(p["asphalt_calibration"], "asphalt_calibration", results.repo_root())
     return (t, f, history.metadata), bed_cal, asphalt_cal
 

@@ -1,0 +1,83 @@
+"""The ballast-friction calibration driver (calibration/resistance/calibrate.py), without yade.
+
+The model is replaced by a stand-in whose resistance grows with the friction
+along a known law; the driver must recover the friction that made the
+"measured" curve, keep the baseline when nothing beats it, and say when the
+best value sits at a bound. The YADE model itself is calibrated by
+``make calibrate-resistance`` (its record lives in calibration/bed/parameters.json).
+"""
+import ast
+import os
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from calibration import loop
+from calibration.resistance import calibrate
+from conftest import ROOT
+
+
+def _law(y_mm, friction):
+    """Stand-in resistance (kN): base friction plus a crib term, both growing with the friction."""
+    return 3.0 * friction + 12.0 * friction ** 1.5 * (1 - np.exp(-y_mm / 0.8))
+
+
+class StandIn(loop.Model):
+    """loop.Model whose runs evaluate :func:`_law` instead of running yade."""
+
+    def run(self, run_name, *extra, tolerate_failure=False):
+        friction = 0.7
+        for arg in extra:
+            found = re.search(r"'ballast_friction': ([0-9.eE+-]+)", arg)
+            if found:
+                friction = float(found.group(1))
+        y = np.linspace(0.0, 6.0, 121)
+        folder = os.path.join(self.results, "resistance", run_name)
+        os.makedirs(folder, exist_ok=True)
+        pd.DataFrame({"displacement_mm": y, "resistance_kN": _law(y, friction)}).to_csv(
+            os.path.join(folder, "series.csv"), index=False)
+        self.calls.append(friction)
+        return os.path.join(folder, "series.csv")
+
+
+def _stand_in(tmp_path, true_friction):
+    y = np.linspace(0.0, 6.0, 61)
+    measured = tmp_path / "measured.csv"
+    pd.DataFrame({"displacement_mm": y, "resistance_kN": _law(y, true_friction)}).to_csv(measured, index=False)
+    model = StandIn(loop.EXPERIMENTS["resistance"], str(tmp_path / "results"), "smoke", str(measured))
+    model.calls = []
+    return model, model.run("seed1")
+
+
+def test_recovers_the_friction_that_made_the_curve(tmp_path):
+    model, base = _stand_in(tmp_path, 0.83)
+    record = calibrate.calibrate_friction(model, base, 0.7, max_runs=3, jobs=1)
+    assert record["value"] == pytest.approx(0.83, rel=0.02)
+    assert not record["at_bound"]
+    assert record["after"]["rmse_vs_measured_kN"] < 0.05 * record["before"]["rmse_vs_measured_kN"]
+    assert record["runs"][0]["ballast_friction"] == 0.7, "the baseline is the first run"
+    assert min(model.calls[1:]) >= calibrate.BOUNDS[0] and max(model.calls[1:]) <= calibrate.BOUNDS[1]
+
+
+def test_a_curve_beyond_the_range_gives_the_bound_and_says_so(tmp_path):
+    model, base = _stand_in(tmp_path, 1.6)
+    record = calibrate.calibrate_friction(model, base, 0.7, max_runs=2, jobs=1)
+    assert record["value"] == pytest.approx(calibrate.BOUNDS[1])
+    assert record["at_bound"]
+    assert record["after"]["r2_vs_measured"] < 0.99, "the bound cannot reach the curve"
+
+
+def test_the_baseline_is_kept_when_nothing_beats_it(tmp_path):
+    model, base = _stand_in(tmp_path, 0.7)
+    record = calibrate.calibrate_friction(model, base, 0.7, max_runs=2, jobs=1)
+    assert record["value"] == pytest.approx(0.7)
+    assert record["after"]["rmse_vs_measured_kN"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_bounds_agree_with_the_bed_library():
+    tree = ast.parse(open(os.path.join(ROOT, "lib", "bed.py")).read())
+    value = next(ast.literal_eval(node.value) for node in tree.body if isinstance(node, ast.Assign)
+                 and any(getattr(t, "id", None) == "BALLAST_FRICTION_BOUNDS" for t in node.targets))
+    assert tuple(value) == calibrate.BOUNDS
