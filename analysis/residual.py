@@ -588,8 +588,10 @@ _OUT_OF_PLANE = {
     "description": "what a plane (2-D) model lacks of a real sleeper's resistance: the shoulder "
                    "ballast's friction on the sleeper's two end faces (switch "
                    "shoulder_pressure_coefficient, lib/shoulder.py) and the rail panel's dead "
-                   "load on the sleepers, which raises the base friction (switch rail_panel_load_kN); "
-                   "calibration/loop.py calibrates both and keeps the better",
+                   "load on the sleepers, which raises the base friction (switch rail_panel_load_kN), "
+                   "and the rails' restraint of the pushed sleeper's uplift, which keeps the dilating "
+                   "ballast pressing on its base (switch sleeper_uplift_stiffness_kN_mm); "
+                   "calibration/loop.py calibrates each and keeps the best",
     "switch": "shoulder_pressure_coefficient",
 }
 _RAIL_PANEL = dict(_OUT_OF_PLANE, switch="rail_panel_load_kN")

@@ -121,6 +121,13 @@ SWITCHES = {
     # (heavier rail, an extra panel share).
     "rail_panel_load_kN": Switch("rail_panel_load_kN", "rail panel dead load on the sleepers",
                                  (0.0, 3.0), 0.9, "kN", signatures=("scale", "offset")),
+    # Resistance: lib/bed.restrain_sleeper_uplift; 0 (free to rise, the baseline) to 300 kN/mm (fastened to two
+    # 60 kg/m rails bending between the neighbouring sleepers: ~270 kN/mm). The response saturates once the
+    # spring is stiffer than the ballast under the sleeper, so a log-spaced scan comes first.
+    "sleeper_uplift_stiffness_kN_mm": Switch("sleeper_uplift_stiffness_kN_mm",
+                                             "the rails' restraint of the pushed sleeper's uplift",
+                                             (0.0, 300.0), 30.0, "kN/mm", signatures=("scale", "offset", "drift"),
+                                             grid=(3.0, 30.0, 300.0)),
     # Track: ballast contact dashpots, fraction of critical (the paper's PFC model: 0.5).
     "ballast_viscous_damping": Switch("ballast_viscous_damping", "viscous contact damping in the ballast",
                                       (0.0, 0.7), 0.2, "-", signatures=("damping", "scale")),
@@ -131,7 +138,7 @@ EXPERIMENTS = {
                            "strain", "stress_MPa", ("specimen", "seed1"), ("seed=1",), ("bond_viscosity",)),
     "resistance": Experiment("resistance", "yade_scripts/resistance.py", "calibration/resistance/insitu_curve.csv",
                              "displacement_mm", "resistance_kN", ("resistance", "seed1"), ("seed=1",),
-                             ("shoulder_pressure_coefficient", "rail_panel_load_kN")),
+                             ("shoulder_pressure_coefficient", "rail_panel_load_kN", "sleeper_uplift_stiffness_kN_mm")),
     # The paper's Table 4 ballast velocity fit (a reference, not data: calibration/track/README.md),
     # written to results/loop/track_reference.csv by the loop.
     "track": Experiment("track", "yade_scripts/track.py", "results/loop/track_reference.csv",

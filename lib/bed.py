@@ -62,6 +62,7 @@ from yade.wrapper import (
     Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys,
     Law2_ScGeom_FrictViscoPhys_CundallStrackVisco,
     NewtonIntegrator,
+    PyRunner,
     Sphere,
 )
 
@@ -682,6 +683,52 @@ def apply_rail_panel_load(info, load_kN, settle_unbalanced, max_steps=50000):
     while utils.unbalancedForce() > settle_unbalanced and O.iter - start < max_steps:
         O.run(1000, True)
     return {"settle_steps": O.iter - start}
+
+
+# Physical range of the rails' restraint of a sleeper's uplift (kN/mm per sleeper): two 60 kg/m
+# rails (EI = 6.76 MN m^2 each) bending between the neighbouring sleepers, 2 x 48 EI / (2 x 0.67 m)^3
+# = 270 kN/mm when the sleeper is fastened to them; 0 when it is not (the paper's baseline).
+UPLIFT_STIFFNESS_BOUNDS_KN_MM = (0.0, 300.0)
+# The rails can hold a sleeper down with at most the weight of the panel they would have to lift:
+# rails 2 x 0.6 kN/m and sleepers 3.3 kN per 0.67 m, ~6 kN/m, over about pi / beta = 3 m of rail
+# (beta of a 60 kg/m rail on ballast ~1 /m): ~20 kN. The spring's force is capped there.
+UPLIFT_RESTRAINT_CAP_KN = 20.0
+
+
+def restrain_sleeper_uplift(info, sleeper_id, stiffness_kN_mm):
+    """Hold a sleeper's vertical motion with a linear spring: the rails it is fastened to.
+
+    A pushed sleeper dilates the ballast under it and rises; fastened to the
+    rails it cannot rise freely, so its base presses harder on the ballast and
+    the base friction grows. The spring acts from the sleeper's level at this
+    call, with ``stiffness_kN_mm`` per whole sleeper (the slice takes t / 2.6 m
+    of it), applied every step by a PyRunner before the integrator (one body:
+    a few microseconds a step). Its force is capped at ``UPLIFT_RESTRAINT_CAP_KN``
+    (beyond that the rails would lift the panel). Returns a function giving the
+    spring's force on the whole sleeper (kN, downward positive), or None when
+    the stiffness is 0.
+    """
+    if stiffness_kN_mm <= 0:
+        return None
+    scale = info["thickness_m"] / SLEEPER_LENGTH_M  # whole sleeper -> slice
+    state = O.bodies[sleeper_id].state
+    y0 = state.pos[1]
+
+    def whole_sleeper_kN():
+        rise_mm = (state.pos[1] - y0) * 1e3
+        return max(-UPLIFT_RESTRAINT_CAP_KN, min(UPLIFT_RESTRAINT_CAP_KN, stiffness_kN_mm * rise_mm))
+
+    def spring():
+        O.forces.addF(sleeper_id, (0.0, -1e3 * whole_sleeper_kN() * scale, 0.0))
+
+    # PyRunner evaluates its command in yade's __main__ namespace
+    import __main__
+    __main__._sleeper_uplift_spring = spring
+    engines = list(O.engines)
+    at = next(i for i, e in enumerate(engines) if isinstance(e, NewtonIntegrator))
+    O.engines = engines[:at] + [PyRunner(command="_sleeper_uplift_spring()", iterPeriod=1,
+                                         label="sleeper_uplift_spring")] + engines[at:]
+    return whole_sleeper_kN
 
 
 def _refresh_friction():

@@ -139,7 +139,7 @@ def test_track_bad_load_file_stops_before_simulation(tmp_path):
 
 def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke, tmp_path):
     # "measured": the smoke resistance with the shoulder ballast's end-face friction on at K = 2.5,
-    # which the loop is not told; it tries both resistance mechanisms from the baseline.
+    # which the loop is not told; it tries the three resistance mechanisms from the baseline.
     common = [f"cache_dir={smoke['root'] / 'cache'}", "seed=3", "max_displacement_mm=3"]
     made = run_yade("yade_scripts/resistance.py", "resolution=smoke", f"results_dir={tmp_path / 'lab'}",
                     "run_name=hidden", "shoulder_pressure_coefficient=2.5", *common, timeout=900)
@@ -153,10 +153,34 @@ def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke, tmp_pa
                          capture_output=True, text=True, cwd=ROOT, timeout=1800)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     record = json.loads((tmp_path / "results" / "loop" / "resistance.json").read_text())
-    assert {c["switch"] for c in record["candidates"]} == {"shoulder_pressure_coefficient", "rail_panel_load_kN"}
+    assert {c["switch"] for c in record["candidates"]} == {"shoulder_pressure_coefficient", "rail_panel_load_kN",
+                                                           "sleeper_uplift_stiffness_kN_mm"}
     assert record["switch"] == "shoulder_pressure_coefficient", record["candidates"]
     assert record["parameters"]["shoulder_pressure_coefficient"] == pytest.approx(2.5, rel=0.1)
     assert record["rmse_after"] <= 0.5 * record["rmse_before"]
+
+
+def test_rails_restraining_the_uplift_hold_the_sleeper_down_and_raise_the_resistance(smoke):
+    common = ["resolution=smoke", f"results_dir={smoke['root']}", f"cache_dir={smoke['root'] / 'cache'}", "seed=3",
+              "max_displacement_mm=3"]
+    _ok(run_yade("yade_scripts/resistance.py", *common, "run_name=ru", "sleeper_uplift_stiffness_kN_mm=300",
+                 timeout=900))
+    free = pd.read_csv(smoke["root"] / "resistance" / "r" / "series.csv")
+    held = pd.read_csv(smoke["root"] / "resistance" / "ru" / "series.csv")
+    summary = json.loads((smoke["root"] / "resistance" / "ru" / "summary.json").read_text())
+    assert summary["sleeper_uplift_stiffness_kN_mm"] == 300
+    late = lambda s: s[(s["displacement_mm"] > 1.0) & (s["displacement_mm"] <= 3.0)]  # noqa: E731
+    assert late(free)["sleeper_rise_mm"].mean() > 0.02, "a free pushed sleeper rides up on the dilating ballast"
+    assert late(held)["sleeper_rise_mm"].mean() < 0.25 * late(free)["sleeper_rise_mm"].mean()
+    # the spring's force is the stiffness times the rise (kN = kN/mm x mm), pressing the sleeper down, up to
+    # the weight of the panel the rails would lift (the summary's cap)
+    cap = summary["uplift_restraint_cap_kN"]
+    assert 5 <= cap <= 50
+    expected = np.clip(300 * held["sleeper_rise_mm"], -cap, cap)
+    assert np.allclose(held["uplift_restraint_kN"], expected, rtol=1e-6, atol=1e-6)
+    assert late(held)["uplift_restraint_kN"].mean() > 0
+    assert late(held)["resistance_kN"].mean() > 1.2 * late(free)["resistance_kN"].mean(), \
+        "pressed down, the base mobilises more friction"
 
 
 def test_ballast_dashpots_switch_reforms_the_contacts_and_changes_the_response(smoke):
@@ -180,6 +204,7 @@ def test_ballast_dashpots_switch_reforms_the_contacts_and_changes_the_response(s
     ("yade_scripts/resistance.py", "shoulder_pressure_coefficient=9.0", "shoulder_pressure_coefficient"),
     ("yade_scripts/track.py", "ballast_viscous_damping=1.5", "ballast_viscous_damping"),
     ("yade_scripts/resistance.py", "calibration_overrides={'ballast_friction': 1.5}", "ballast_friction"),
+    ("yade_scripts/resistance.py", "sleeper_uplift_stiffness_kN_mm=-1", "sleeper_uplift_stiffness_kN_mm"),
 ])
 def test_switch_out_of_its_physical_range_stops_before_simulation(tmp_path, script, arg, name):
     out = run_yade(script, "resolution=smoke", f"results_dir={tmp_path}", f"cache_dir={tmp_path / 'cache'}", arg)

@@ -24,6 +24,15 @@ force and nothing else in the plane: series.csv holds the plane part
 (``resistance_plane_kN``), the end faces (``resistance_end_faces_kN``) and
 their sum (``resistance_kN``).
 
+Switch (off in the paper's baseline): ``sleeper_uplift_stiffness_kN_mm`` k > 0
+holds the pushed sleeper's vertical motion with a spring of k per whole
+sleeper: the rails it is fastened to (two 60 kg/m rails bending between the
+neighbouring sleepers: ~270 kN/mm). A free sleeper rides up on the ballast it
+dilates; held down, its base keeps pressing on it. The spring's force is
+capped at the weight of the panel the rails would lift (~20 kN,
+``lib/bed.UPLIFT_RESTRAINT_CAP_KN``). series.csv records it
+(``uplift_restraint_kN``, downward positive).
+
 The paper pushes at 1 mm/s. That is ~6 s of simulated time; ``push_speed_m_s``
 defaults to a 20x faster push (still quasi-static: Cundall damping 0.3, the
 absorbing bands off). It does not give the same curve within 2 %: ``make
@@ -61,6 +70,7 @@ readParamsFromTable(
     rail_panel_load_kN=0.0,  # switch (issue 6), off in the paper's baseline: dead load of rails and fastenings per sleeper
     shoulder_pressure_coefficient=0.0,  # switch (issue 6), off in the baseline: K of the shoulder ballast on the end faces
     shoulder_mobilisation_mm=1.0,  # slip over which the end-face friction is mobilised (tanh scale)
+    sleeper_uplift_stiffness_kN_mm=0.0,  # switch, off in the baseline: the rails' restraint of the pushed sleeper's uplift
     vtk=False,  # VTK output of particles and contact forces (ParaView), like Figures 10-11
     cache_dir="results/cache",  # settled beds
     results_dir="results",
@@ -90,6 +100,10 @@ def validate(p):
     lp.require(lo <= p["shoulder_pressure_coefficient"] <= hi, "shoulder_pressure_coefficient",
                f"must lie in [{lo}, {hi:.2f}] (0 = off; at rest ~0.3 to Rankine passive for 45 deg), "
                f"got {p['shoulder_pressure_coefficient']}")
+    lo, hi = bed.UPLIFT_STIFFNESS_BOUNDS_KN_MM
+    lp.require(lo <= p["sleeper_uplift_stiffness_kN_mm"] <= hi, "sleeper_uplift_stiffness_kN_mm",
+               f"must lie in [{lo}, {hi}] kN/mm (0 = free to rise; ~270 for a sleeper fastened to two "
+               f"60 kg/m rails), got {p['sleeper_uplift_stiffness_kN_mm']}")
     lp.require(p["local_damping"] < 1, "local_damping", f"must be < 1, got {p['local_damping']}")
     lp.require(p["asphalt_thickness_m"] <= 0.5, "asphalt_thickness_m", f"must be <= 0.5 m, got {p['asphalt_thickness_m']}")
     lp.require(p["push_speed_m_s"] <= 0.5, "push_speed_m_s", f"must be <= 0.5 m/s (quasi-static), got {p['push_speed_m_s']}")
@@ -125,6 +139,7 @@ y0 = sleeper.state.pos[1]
 sleeper.state.blockedDOFs = "xzXYZ"  # pushed along x at constant speed, free to rise or sink
 sleeper.state.vel = (p["push_speed_m_s"], 0, 0)
 sleeper.state.angVel = (0, 0, 0)
+uplift_force_kN = bed.restrain_sleeper_uplift(model, sleeper.id, p["sleeper_uplift_stiffness_kN_mm"])
 per_sleeper = bed.SLEEPER_LENGTH_M / model["thickness_m"]  # slice -> whole sleeper
 O.step()
 sample_steps = max(1, int(round(p["sample_displacement_mm"] * 1e-3 / (p["push_speed_m_s"] * O.dt))))
@@ -164,7 +179,8 @@ def sample():
     return {"time_s": O.time, "iteration": O.iter, "displacement_mm": y_mm,
             "resistance_kN": plane_kN + faces_kN, "resistance_plane_kN": plane_kN,
             "resistance_end_faces_kN": faces_kN, "slice_force_N": -fx,
-            "sleeper_rise_mm": (sleeper.state.pos[1] - y0) * 1e3}
+            "sleeper_rise_mm": (sleeper.state.pos[1] - y0) * 1e3,
+            "uplift_restraint_kN": uplift_force_kN() if uplift_force_kN else 0.0}
 
 
 def finished(rows):
@@ -209,6 +225,9 @@ summary = {
     "rail_panel_load_kN": p["rail_panel_load_kN"], "rail_panel_settle_steps": rail_panel["settle_steps"],
     "shoulder_pressure_coefficient": p["shoulder_pressure_coefficient"],
     "end_face_resistance_max_kN": end_faces_max_kN,
+    "sleeper_uplift_stiffness_kN_mm": p["sleeper_uplift_stiffness_kN_mm"],
+    "uplift_restraint_max_kN": float(series["uplift_restraint_kN"].max()),
+    "uplift_restraint_cap_kN": bed.UPLIFT_RESTRAINT_CAP_KN,
     "settle_steps": model.get("settle_steps"), "dt_s": O.dt, "dt_over_critical": p["dt_safety"],
     "steps": int(rows[-1]["iteration"]), "build_time_s": build_time, "loop_time_s": loop_time,
     "wall_time_s": time.time() - wall_start,
