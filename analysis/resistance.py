@@ -287,9 +287,12 @@ def rate_equivalence(y_fast, q_fast, y_slow, q_slow, window_mm=0.5, y_range=(0.5
     Returns
     -------
     dict
-        mean_abs_difference_kN, mean_slow_kN, relative_difference (mean |fast - slow|
-        over mean slow), max_relative_difference (largest |fast - slow| over the mean
-        slow), y_range_mm, window_mm, n_points.
+        mean_abs_difference_kN, mean_slow_kN, mean_fast_kN, relative_difference
+        (mean |fast - slow| over mean slow: point by point, so stick-slip events
+        that fall at different displacements count), level_difference ((mean fast
+        - mean slow) / mean slow: the curves' levels, blind to where the events
+        fall), max_relative_difference (largest |fast - slow| over the mean slow),
+        y_range_mm, window_mm, n_points.
     """
     if window_mm <= 0 or y_range[1] <= y_range[0]:
         raise AnalysisInputError("window_mm must be > 0 and y_range increasing")
@@ -300,9 +303,10 @@ def rate_equivalence(y_fast, q_fast, y_slow, q_slow, window_mm=0.5, y_range=(0.5
     if ok.sum() < MIN_POINTS:
         raise AnalysisInputError(f"the two curves overlap on {ok.sum()} of {points} points of {y_range} mm")
     diff = np.abs(fast[ok] - slow[ok])
-    mean_slow = float(np.mean(slow[ok]))
-    return {"mean_abs_difference_kN": float(diff.mean()), "mean_slow_kN": mean_slow,
+    mean_slow, mean_fast = float(np.mean(slow[ok])), float(np.mean(fast[ok]))
+    return {"mean_abs_difference_kN": float(diff.mean()), "mean_slow_kN": mean_slow, "mean_fast_kN": mean_fast,
             "relative_difference": float(diff.mean() / abs(mean_slow)),
+            "level_difference": (mean_fast - mean_slow) / abs(mean_slow),
             "max_relative_difference": float(diff.max() / abs(mean_slow)),
             "y_range_mm": list(y_range), "window_mm": window_mm, "n_points": int(ok.sum())}
 

@@ -102,12 +102,6 @@ TEST_TIME_KEYS = ("ballast_friction",)
 # not the rock, would be doing the work of shape interlocking.
 BALLAST_FRICTION_BOUNDS = (0.4, 1.0)
 
-
-def check_calibration(bed_cal):
-    """Refuse bed calibration values outside their physical range (before any simulation)."""
-    lo, hi = BALLAST_FRICTION_BOUNDS
-    lp.require(lo <= bed_cal["ballast_friction"] <= hi, "bed_calibration:ballast_friction",
-               f"must lie in [{lo}, {hi}], got {bed_cal['ballast_friction']}")
 POCKET_CLEARANCE_M = 0.002  # gap left around a sleeper when its pocket is excavated
 SETTLE_DAMPING = 0.3  # local damping while preparing the bed: lower lets the pile collapse and settle sooner (0.7 crept for seconds)
 
@@ -169,6 +163,13 @@ def layout(resolution, asphalt_thickness_m, rng, n_shapes=5):
     fill_top = max(float(np.max(d[:, 1] + d[:, 2])) for d in ballast)
     return {"length_m": length, "levels": lv, "fill_top_m": fill_top, "ballast": ballast, "ballast_missed": missed,
             "asphalt": asphalt, "subgrade": subgrade}
+
+
+def check_calibration(bed_cal):
+    """Refuse bed calibration values outside their physical range (before any simulation)."""
+    lo, hi = BALLAST_FRICTION_BOUNDS
+    lp.require(lo <= bed_cal["ballast_friction"] <= hi, "bed_calibration:ballast_friction",
+               f"must lie in [{lo}, {hi}], got {bed_cal['ballast_friction']}")
 
 
 def cache_key(p, bed_cal, asphalt_cal):

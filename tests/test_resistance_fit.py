@@ -172,5 +172,12 @@ def test_rate_equivalence_sees_a_3_percent_shift_through_stick_slip_noise():
     far = rs.rate_equivalence(y, shifted, y, slow)
     assert close["relative_difference"] < 0.02 < far["relative_difference"]
     assert far["relative_difference"] == pytest.approx(0.03, abs=0.012)
+    assert far["level_difference"] == pytest.approx(0.03, abs=0.01), "3 % higher on the whole"
+    assert abs(close["level_difference"]) < 0.01
+    # the same curve with its events elsewhere: point by point they differ, their levels do not
+    events = base + 0.8 * np.sin(2 * np.pi * y / 0.7)
+    moved = base + 0.8 * np.sin(2 * np.pi * (y - 0.35) / 0.7)
+    apart = rs.rate_equivalence(y, moved, y, events, window_mm=0.1)
+    assert apart["relative_difference"] > 0.1 and abs(apart["level_difference"]) < 0.01
     with pytest.raises(AnalysisInputError):
         rs.rate_equivalence(y, same, y[y < 0.3], slow[y < 0.3])
