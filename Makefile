@@ -21,7 +21,7 @@ help:
 	@echo "make test                the test suite (smoke resolution)"
 	@echo "make specimen            uniaxial compression of the asphalt specimen (default resolution)"
 	@echo "make resistance          longitudinal ballast resistance of a sleeper (default resolution)"
-	@echo "make resistance-rate     the default push (0.02 m/s) against a slower one (RATE_SLOW m/s): same curve within 2 %?"
+	@echo "make resistance-rate     the default push (0.02 m/s) against the paper's 1 mm/s (RATE_SLOW m/s; ~40 min): same curve within 2 %?"
 	@echo "make thickness           Eq. 2 sleeper load on 8/16/24 cm asphalt beds (Table 4, Figures 12-14)"
 	@echo "make speed               80/120/160 km/h sleeper loads on the 16 cm bed (Figure 16)"
 	@echo "make loop                specimen, resistance, track: residual vs measured -> effect -> mechanism switch calibrated -> error before/after"
@@ -75,7 +75,7 @@ resistance: deps
 
 # Is the default push quasi-static? The same bed pushed at RATE_SLOW (m/s), compared with make resistance's
 # run after a 0.5 mm running mean (stick-slip): results/resistance/rate_check.json.
-RATE_SLOW ?= 0.01
+RATE_SLOW ?= 0.001
 resistance-rate: deps
 	@test -f $(RESULTS)/resistance/seed1/series.csv || $(MAKE) --no-print-directory resistance
 	$(YADE) yade_scripts/resistance.py resolution=default seed=1 push_speed_m_s=$(RATE_SLOW) \
