@@ -33,13 +33,19 @@ capped at the weight of the panel the rails would lift (~20 kN,
 ``lib/bed.UPLIFT_RESTRAINT_CAP_KN``). series.csv records it
 (``uplift_restraint_kN``, downward positive).
 
-The paper pushes at 1 mm/s. That is ~6 s of simulated time; ``push_speed_m_s``
-defaults to a 20x faster push (still quasi-static: Cundall damping 0.3, the
-absorbing bands off). It does not give the same curve within 2 %: ``make
-resistance-rate`` (default resolution, seed 1) against a 0.01 m/s push measured a
-mean level 2.8 % lower (2.77 vs 2.85 kN over 0.5-6 mm), more scatter (std 0.69
-vs 0.46 kN: stick-slip events are sharper) and a mean |difference| of 7.1 % of Q
-after a 0.5 mm running mean. Run ``push_speed_m_s=0.001`` for the paper's rate.
+The paper pushes at 1 mm/s. That is ~6 s of simulated time (~1 h at default
+resolution); ``push_speed_m_s`` defaults to a 20x faster push (Cundall damping
+0.3, the absorbing bands off). ``make resistance-rate`` compares it with the
+paper's rate. Measured at default resolution, seed 1, over 0.5-6 mm after a
+0.5 mm running mean:
+- 0.02, 0.01 and 0.005 m/s agree in level within 2 % (2.77, 2.85 and 2.82 kN);
+  point by point they differ by 4-6 %, as the stick-slip events fall elsewhere.
+- At 1 mm/s the curve is the same up to 2 mm (the 0.02 m/s level is 7 % lower,
+  the 0.005 m/s one 3 % lower). Then the free sleeper climbs the ballast it
+  dilates (rise 1.2 mm, then 3.9 mm, against 0.3 mm) and Q reaches 5.2 kN: 41 %
+  above the 0.02 m/s curve over 0.5-6 mm.
+The 2 % equivalence to the paper's rate is therefore not shown. With one seed,
+a rate effect cannot be told from another path of the same chaotic push.
 
 Run:   yade -n -x yade_scripts/resistance.py [name=value ...]
 Writes results/resistance/<run>/{series.csv, params.json, summary.json, resistance.png[, vtk/]}.
@@ -56,7 +62,7 @@ readParamsFromTable(
     resolution="default",  # smoke | default | paper (see lib/bed.py)
     seed=1,  # ballast shapes, sizes and placement
     asphalt_thickness_m=0.16,  # asphalt graded gravel layer
-    push_speed_m_s=0.02,  # sleeper speed along the track (the paper: 0.001)
+    push_speed_m_s=0.02,  # sleeper speed along the track (the paper: 0.001; see the docstring)
     max_displacement_mm=6.0,  # push until this sleeper displacement
     sample_displacement_mm=0.05,  # displacement between samples in series.csv
     settle_unbalanced=0.01,  # settling ends below this unbalanced-force ratio ...
