@@ -40,7 +40,7 @@ paper's rate. Measured at default resolution, seed 1, over 0.5-6 mm after a
 0.5 mm running mean:
 - 0.02, 0.01 and 0.005 m/s agree in level within 2 % (2.77, 2.85 and 2.82 kN);
   point by point they differ by 4-6 %, as the stick-slip events fall elsewhere.
-- At 1 mm/s the curve is the same up to 2 mm (the 0.02 m/s level is 7 % lower,
+- At 1 mm/s the curve stays close up to 2 mm (the 0.02 m/s level 7 % lower,
   the 0.005 m/s one 3 % lower). Then the free sleeper climbs the ballast it
   dilates (rise 1.2 mm, then 3.9 mm, against 0.3 mm) and Q reaches 5.2 kN: 41 %
   above the 0.02 m/s curve over 0.5-6 mm.
