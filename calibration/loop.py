@@ -56,7 +56,7 @@ sys.path.insert(0, ROOT)
 from analysis import residual  # noqa: E402
 from analysis.figures import loop_figure  # noqa: E402
 from analysis.io import read_columns, write_csv, write_json  # noqa: E402
-from lib import shoulder, sweep  # noqa: E402
+from lib import bed_ranges, shoulder, sweep  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -121,12 +121,13 @@ SWITCHES = {
     # (heavier rail, an extra panel share).
     "rail_panel_load_kN": Switch("rail_panel_load_kN", "rail panel dead load on the sleepers",
                                  (0.0, 3.0), 0.9, "kN", signatures=("scale", "offset")),
-    # Resistance: lib/bed.restrain_sleeper_uplift; 0 (free to rise, the baseline) to 300 kN/mm (fastened to two
+    # Resistance: lib/bed.restrain_sleeper_uplift; lib/bed_ranges: 0 (free to rise, the baseline) to 300 kN/mm (fastened to two
     # 60 kg/m rails bending between the neighbouring sleepers: ~270 kN/mm). The response saturates once the
     # spring is stiffer than the ballast under the sleeper, so a log-spaced scan comes first.
     "sleeper_uplift_stiffness_kN_mm": Switch("sleeper_uplift_stiffness_kN_mm",
                                              "the rails' restraint of the pushed sleeper's uplift",
-                                             (0.0, 300.0), 30.0, "kN/mm", signatures=("scale", "offset", "drift"),
+                                             bed_ranges.UPLIFT_STIFFNESS_BOUNDS_KN_MM, 30.0, "kN/mm",
+                                             signatures=("scale", "offset", "drift"),
                                              grid=(3.0, 30.0, 300.0)),
     # Track: ballast contact dashpots, fraction of critical (the paper's PFC model: 0.5).
     "ballast_viscous_damping": Switch("ballast_viscous_damping", "viscous contact damping in the ballast",

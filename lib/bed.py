@@ -68,6 +68,7 @@ from yade.wrapper import (
 
 from lib import bonds, gradation, packing, results, runner, shapes
 from lib import params as lp
+from lib.bed_ranges import BALLAST_FRICTION_BOUNDS, uplift_restraint_kN
 
 SLEEPER_SPACING_M = 0.67
 BURIED_DEPTH_M = 0.185
@@ -97,10 +98,6 @@ DEPOSITION_FRICTION = 0.1  # ballast friction coefficient while it is deposited
 PREPARATION_FRICTION = 0.7
 # Bed calibration entries that do not shape the settled bed (left out of its cache key).
 TEST_TIME_KEYS = ("ballast_friction",)
-# Physical range of the ballast's contact friction coefficient: granite on granite measures 0.6-0.8;
-# DEM studies of ballast use 0.5-0.9 for the grain contacts; above tan 45 deg = 1 the contact law,
-# not the rock, would be doing the work of shape interlocking.
-BALLAST_FRICTION_BOUNDS = (0.4, 1.0)
 
 POCKET_CLEARANCE_M = 0.002  # gap left around a sleeper when its pocket is excavated
 SETTLE_DAMPING = 0.3  # local damping while preparing the bed: lower lets the pile collapse and settle sooner (0.7 crept for seconds)
@@ -276,8 +273,9 @@ def set_ballast_friction(info, friction, settle_unbalanced, max_steps=50000):
     (unbalanced force below ``settle_unbalanced``) before the test. Records the
     value and the settle steps in ``info``.
     """
-    if not 0 < friction <= 2:
-        raise ValueError(f"ballast_friction must lie in (0, 2], got {friction}")
+    lo, hi = BALLAST_FRICTION_BOUNDS
+    if not lo <= friction <= hi:
+        raise ValueError(f"ballast_friction must lie in [{lo}, {hi}], got {friction}")
     material = O.materials[info["materials"]["ballast"]]
     lowered = friction < math.tan(material.frictionAngle) - 1e-12
     material.frictionAngle = math.atan(friction)
@@ -686,16 +684,6 @@ def apply_rail_panel_load(info, load_kN, settle_unbalanced, max_steps=50000):
     return {"settle_steps": O.iter - start}
 
 
-# Physical range of the rails' restraint of a sleeper's uplift (kN/mm per sleeper): two 60 kg/m
-# rails (EI = 6.76 MN m^2 each) bending between the neighbouring sleepers, 2 x 48 EI / (2 x 0.67 m)^3
-# = 270 kN/mm when the sleeper is fastened to them; 0 when it is not (the paper's baseline).
-UPLIFT_STIFFNESS_BOUNDS_KN_MM = (0.0, 300.0)
-# The rails can hold a sleeper down with at most the weight of the panel they would have to lift:
-# rails 2 x 0.6 kN/m and sleepers 3.3 kN per 0.67 m, ~6 kN/m, over about pi / beta = 3 m of rail
-# (beta of a 60 kg/m rail on ballast ~1 /m): ~20 kN. The spring's force is capped there.
-UPLIFT_RESTRAINT_CAP_KN = 20.0
-
-
 def restrain_sleeper_uplift(info, sleeper_id, stiffness_kN_mm):
     """Hold a sleeper's vertical motion with a linear spring: the rails it is fastened to.
 
@@ -704,10 +692,10 @@ def restrain_sleeper_uplift(info, sleeper_id, stiffness_kN_mm):
     the base friction grows. The spring acts from the sleeper's level at this
     call, with ``stiffness_kN_mm`` per whole sleeper (the slice takes t / 2.6 m
     of it), applied every step by a PyRunner before the integrator (one body:
-    a few microseconds a step). Its force is capped at ``UPLIFT_RESTRAINT_CAP_KN``
-    (beyond that the rails would lift the panel). Returns a function giving the
-    spring's force on the whole sleeper (kN, downward positive), or None when
-    the stiffness is 0.
+    a few microseconds a step). Its force is capped at
+    ``lib/bed_ranges.UPLIFT_RESTRAINT_CAP_KN`` (beyond that the rails would
+    lift the panel). Returns a function giving the spring's force on the whole
+    sleeper (kN, downward positive), or None when the stiffness is 0.
     """
     if stiffness_kN_mm <= 0:
         return None
@@ -716,8 +704,7 @@ def restrain_sleeper_uplift(info, sleeper_id, stiffness_kN_mm):
     y0 = state.pos[1]
 
     def whole_sleeper_kN():
-        rise_mm = (state.pos[1] - y0) * 1e3
-        return max(-UPLIFT_RESTRAINT_CAP_KN, min(UPLIFT_RESTRAINT_CAP_KN, stiffness_kN_mm * rise_mm))
+        return uplift_restraint_kN((state.pos[1] - y0) * 1e3, stiffness_kN_mm)
 
     def spring():
         O.forces.addF(sleeper_id, (0.0, -1e3 * whole_sleeper_kN() * scale, 0.0))

@@ -6,7 +6,6 @@ along a known law; the driver must recover the friction that made the
 best value sits at a bound. The YADE model itself is calibrated by
 ``make calibrate-resistance`` (its record lives in calibration/bed/parameters.json).
 """
-import ast
 import os
 import re
 
@@ -17,6 +16,7 @@ import pytest
 from calibration import loop
 from calibration.resistance import calibrate
 from conftest import ROOT
+from lib import bed_ranges
 
 
 def _law(y_mm, friction):
@@ -77,7 +77,7 @@ def test_the_baseline_is_kept_when_nothing_beats_it(tmp_path):
 
 
 def test_bounds_agree_with_the_bed_library():
-    tree = ast.parse(open(os.path.join(ROOT, "lib", "bed.py")).read())
-    value = next(ast.literal_eval(node.value) for node in tree.body if isinstance(node, ast.Assign)
-                 and any(getattr(t, "id", None) == "BALLAST_FRICTION_BOUNDS" for t in node.targets))
-    assert tuple(value) == calibrate.BOUNDS
+    # a value the driver may write must be one the scripts accept (lib/bed checks bed_ranges')
+    assert calibrate.SWITCH.bounds == bed_ranges.BALLAST_FRICTION_BOUNDS
+    bed_source = open(os.path.join(ROOT, "lib", "bed.py")).read()
+    assert "BALLAST_FRICTION_BOUNDS = (" not in bed_source, "one range, in lib/bed_ranges.py"

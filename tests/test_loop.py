@@ -16,7 +16,7 @@ import pytest
 
 from calibration import loop
 from conftest import ROOT, requires_yade, run_yade
-from lib import shoulder
+from lib import bed_ranges, shoulder
 
 GAMMA = 1750 * 9.81
 SECTION = dict(top_width_m=0.20, bottom_width_m=0.32, height_m=0.23, buried_depth_m=0.185)
@@ -100,3 +100,12 @@ def test_loop_finds_an_undeclared_rate_effect_in_the_specimen(tmp_path):
 def test_loop_bounds_are_the_models_own():
     # a value the loop may choose must be one the script accepts
     assert loop.SWITCHES["shoulder_pressure_coefficient"].bounds == shoulder.PRESSURE_COEFFICIENT_BOUNDS
+    assert loop.SWITCHES["sleeper_uplift_stiffness_kN_mm"].bounds == bed_ranges.UPLIFT_STIFFNESS_BOUNDS_KN_MM
+
+
+def test_uplift_restraint_is_linear_up_to_the_panel_weight():
+    cap = bed_ranges.UPLIFT_RESTRAINT_CAP_KN
+    assert bed_ranges.uplift_restraint_kN(0.01, 300.0) == pytest.approx(3.0), "kN = kN/mm x mm"
+    assert bed_ranges.uplift_restraint_kN(1.0, 300.0) == cap
+    assert bed_ranges.uplift_restraint_kN(-1.0, 300.0) == -cap
+    assert bed_ranges.uplift_restraint_kN(0.5, 0.0) == 0.0

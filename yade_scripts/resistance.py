@@ -30,7 +30,7 @@ sleeper: the rails it is fastened to (two 60 kg/m rails bending between the
 neighbouring sleepers: ~270 kN/mm). A free sleeper rides up on the ballast it
 dilates; held down, its base keeps pressing on it. The spring's force is
 capped at the weight of the panel the rails would lift (~20 kN,
-``lib/bed.UPLIFT_RESTRAINT_CAP_KN``). series.csv records it
+``lib/bed_ranges.UPLIFT_RESTRAINT_CAP_KN``). series.csv records it
 (``uplift_restraint_kN``, downward positive).
 
 The paper pushes at 1 mm/s. That is ~6 s of simulated time (~1 h at default
@@ -89,7 +89,7 @@ import pandas as pd
 
 from analysis import resistance as fit_eq1
 from analysis.figures import resistance_figure
-from lib import bed
+from lib import bed, bed_ranges
 from lib import params as lp
 from lib import results, runner, shoulder, vtk_forces
 
@@ -106,7 +106,7 @@ def validate(p):
     lp.require(lo <= p["shoulder_pressure_coefficient"] <= hi, "shoulder_pressure_coefficient",
                f"must lie in [{lo}, {hi:.2f}] (0 = off; at rest ~0.3 to Rankine passive for 45 deg), "
                f"got {p['shoulder_pressure_coefficient']}")
-    lo, hi = bed.UPLIFT_STIFFNESS_BOUNDS_KN_MM
+    lo, hi = bed_ranges.UPLIFT_STIFFNESS_BOUNDS_KN_MM
     lp.require(lo <= p["sleeper_uplift_stiffness_kN_mm"] <= hi, "sleeper_uplift_stiffness_kN_mm",
                f"must lie in [{lo}, {hi}] kN/mm (0 = free to rise; ~270 for a sleeper fastened to two "
                f"60 kg/m rails), got {p['sleeper_uplift_stiffness_kN_mm']}")
@@ -233,7 +233,7 @@ summary = {
     "end_face_resistance_max_kN": end_faces_max_kN,
     "sleeper_uplift_stiffness_kN_mm": p["sleeper_uplift_stiffness_kN_mm"],
     "uplift_restraint_max_kN": float(series["uplift_restraint_kN"].max()),
-    "uplift_restraint_cap_kN": bed.UPLIFT_RESTRAINT_CAP_KN,
+    "uplift_restraint_cap_kN": bed_ranges.UPLIFT_RESTRAINT_CAP_KN,
     "settle_steps": model.get("settle_steps"), "dt_s": O.dt, "dt_over_critical": p["dt_safety"],
     "steps": int(rows[-1]["iteration"]), "build_time_s": build_time, "loop_time_s": loop_time,
     "wall_time_s": time.time() - wall_start,

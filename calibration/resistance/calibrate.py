@@ -13,7 +13,7 @@ modulus, density and gradation shape the settled bed and keep their documented
 values (calibration/bed/README.md).
 
 Method: the resistance run of seed 1 at the file's current value is the
-baseline; the friction range of ``lib/bed.BALLAST_FRICTION_BOUNDS`` is scanned
+baseline; the friction range of ``lib/bed_ranges.BALLAST_FRICTION_BOUNDS`` is scanned
 at its two ends, then Gauss-Newton steps (the loop's secant method,
 ``calibration.loop.calibrate``) minimise the mean squared error against
 ``calibration/resistance/insitu_curve.csv`` over the push. The best value
@@ -35,10 +35,10 @@ sys.path.insert(0, ROOT)
 from analysis import resistance as eq1  # noqa: E402
 from analysis.io import read_columns, write_json  # noqa: E402
 from calibration import loop  # noqa: E402
+from lib import bed_ranges  # noqa: E402
 
 PARAMETERS = os.path.join(ROOT, "calibration", "bed", "parameters.json")
-# lib/bed.BALLAST_FRICTION_BOUNDS (lib/ imports yade; the test checks the two agree)
-BOUNDS = (0.4, 1.0)
+BOUNDS = bed_ranges.BALLAST_FRICTION_BOUNDS
 SWITCH = loop.Switch("ballast_friction", "ballast contact friction (the blank of the paper's Table 3)", BOUNDS,
                      1.0, "-", grid=BOUNDS, override=True)
 
