@@ -13,7 +13,7 @@ ENGINE ?= local
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest
 RESULTS := results
 
-.PHONY: help deps test study specimen resistance thickness speed loop report bed resistance-rate calibrate-specimen calibrate-resistance bench lab-curve loads clean
+.PHONY: help deps test study specimen resistance thickness speed loop report bed beds resistance-rate calibrate-specimen calibrate-resistance bench lab-curve loads clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -24,9 +24,10 @@ help:
 	@echo "make resistance-rate     the default push (0.02 m/s) against the paper's 1 mm/s (RATE_SLOW m/s; ~40 min): same curve within 2 %?"
 	@echo "make thickness           Eq. 2 sleeper load on 8/16/24 cm asphalt beds (Table 4, Figures 12-14)"
 	@echo "make speed               80/120/160 km/h sleeper loads on the 16 cm bed (Figure 16)"
-	@echo "make loop                specimen, resistance, track: residual vs measured -> effect -> mechanism switch calibrated -> error before/after"
+	@echo "make loop                specimen, resistance, track: residual vs measured -> effect -> mechanism switch calibrated -> error before/after (LOOP_STAGES mechanisms, one after another)"
 	@echo "make report              report/index.html and report/summary.md: the paper's numbers beside ours"
 	@echo "make bed                 build, settle and draw the 16 cm bed (Figure 9)"
+	@echo "make beds                the study's 8/16/24 cm beds settled side by side and cached, each drawn"
 	@echo "make calibrate-specimen  recalibrate the specimen bond parameters against the lab curve"
 	@echo "make calibrate-resistance  recalibrate the ballast contact friction against the in-situ resistance curve"
 	@echo "make bench               speed figures (printed, and written to results/bench.json)"
@@ -47,12 +48,13 @@ deps:
 test: deps
 	$(PY) -m pytest -q tests
 
-# resistance first: it settles the 16 cm bed that thickness and speed then load from the cache.
-# The wall time goes to results/study_wall_time.json (make bench reports it).
+# beds first: it settles the 8/16/24 cm beds side by side, and resistance, thickness, speed and the loop
+# then load them from the cache. The wall time goes to results/study_wall_time.json (make bench reports it).
+STUDY_TARGETS := specimen beds resistance thickness speed loop report
 study: deps
 	@start=$$(date +%s); \
-	$(MAKE) --no-print-directory specimen resistance bed thickness speed loop report; \
-	$(PY) -c "import json,sys; json.dump({'wall_time_s': float(sys.argv[1]), 'targets': 'specimen resistance bed thickness speed loop report'}, open('$(RESULTS)/study_wall_time.json', 'w'))" $$(( $$(date +%s) - start ))
+	$(MAKE) --no-print-directory $(STUDY_TARGETS); \
+	$(PY) -c "import json,sys; json.dump({'wall_time_s': float(sys.argv[1]), 'targets': sys.argv[2]}, open('$(RESULTS)/study_wall_time.json', 'w'))" $$(( $$(date +%s) - start )) "$(STUDY_TARGETS)"
 	@echo "study done: see $(RESULTS)/ and report/index.html"
 
 # Four packings (seeds) at default resolution as parallel single-thread jobs; the
@@ -102,8 +104,9 @@ speed: deps
 # each candidate mechanism's switch calibrated on the model (LOOP_RUNS Gauss-Newton reruns after its scan)
 # -> the best by BIC -> error before/after. results/loop/{summary.json,<experiment>.json,<experiment>.png}.
 LOOP_RUNS ?= 1
+LOOP_STAGES ?= 2
 loop: deps
-	$(PY) -m calibration.loop --results $(RESULTS) --jobs $(JOBS) --max-runs $(LOOP_RUNS)
+	$(PY) -m calibration.loop --results $(RESULTS) --jobs $(JOBS) --max-runs $(LOOP_RUNS) --stages $(LOOP_STAGES)
 
 # The reproduction report from whatever results/ holds (a missing result is shown as missing).
 report:
@@ -111,6 +114,12 @@ report:
 
 bed: deps
 	$(YADE) yade_scripts/bed.py resolution=default run_name=default-t16cm
+
+# The study's three beds (yade_scripts/beds.table) built, settled and cached as parallel jobs, each drawn
+# and described in results/bed/<row>/ (Figure 9); a bed already in the cache is only loaded and drawn.
+beds: deps
+	$(PY) -m lib.sweep yade_scripts/beds.table yade_scripts/bed.py --experiment bed \
+	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
 
 calibrate-specimen: deps
 	$(PY) -m calibration.specimen.calibrate

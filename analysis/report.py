@@ -831,7 +831,8 @@ def _resistance(tree):
 
 def _bed(tree):
     out, extras = {}, {}
-    runs = _runs_with(tree, "bed", "bed.json")
+    # the 16 cm bed (the paper's Figure 9 and its resistance test) first, where there are several
+    runs = sorted(_runs_with(tree, "bed", "bed.json"), key=lambda run: "t16cm" not in run)
     chosen = None
     for run in runs:
         if (tree.json("bed", run, "bed.json") or {}).get("resolution") == "default":
@@ -1026,14 +1027,15 @@ def read_loop(tree):
         if "candidates" in data:
             # a closed-loop record (calibration/loop.py): the model's own error before and after the switch
             params = data.get("parameters") or {}
-            switch = data.get("switch")
-            bound = " (at its bound)" if data.get("at_bound") else ""
+            switches = data.get("switches") or ([data["switch"]] if data.get("switch") else [])
+            at_bound = set(data.get("at_bound_switches") or (switches[:1] if data.get("at_bound") else []))
+            chosen = " + ".join(f"{s}={params.get(s, float('nan')):.4g}{' (at its bound)' if s in at_bound else ''}"
+                                for s in switches)
             rows.append({
                 "file": name, "experiment": data.get("experiment") or MISSING,
                 "effect": str(data.get("effect")) if data.get("effect") is not None else MISSING,
                 "mechanism": str(data.get("mechanism") or MISSING),
-                "switch": (f"{switch}={params.get(switch, float('nan')):.4g}{bound} (model rerun)" if switch
-                           else "none (no candidate beat the baseline)"),
+                "switch": f"{chosen} (model rerun)" if switches else "none (no candidate beat the baseline)",
                 "rmse_before": finite(data.get("rmse_before")), "rmse_after": finite(data.get("rmse_after")),
                 "r2_before": finite(data.get("r2_before")), "r2_after": finite(data.get("r2_after")),
                 "n_points": finite(data.get("n_points")), "y_column": str(data.get("y_column") or ""),

@@ -1,7 +1,8 @@
 """Close the loop: residual -> missing effect -> add the mechanism -> error before and after.
 
     /usr/bin/python3 -m calibration.loop [--experiments specimen resistance track] [--results results]
-        [--resolution default] [--measured EXPERIMENT=CSV ...] [--max-runs 2] [--jobs 2] [--set NAME=VALUE ...]
+        [--resolution default] [--measured EXPERIMENT=CSV ...] [--max-runs 2] [--stages 2] [--jobs 2]
+        [--set NAME=VALUE ...]
 
 For each experiment that has a measured (or reference) curve:
 
@@ -21,10 +22,19 @@ For each experiment that has a measured (or reference) curve:
    model is rerun there, ``--max-runs`` times after the scan. A parameter whose
    response is closer to linear in its inverse (a viscosity: the relaxation
    rate goes as 1/eta) is stepped in the inverse.
+   A switch whose element lies outside the plane model and changes nothing
+   in the simulation (the shoulder ballast on the sleeper's end faces: the
+   script adds its force to the push force of a prescribed motion) is added to
+   the base run's curve instead of rerunning the model, exactly as the script
+   would; its derived series go to ``results/loop/derived/``.
 3. **Choice.** The candidate with the lowest BIC of its best rerun wins,
    provided it beats the baseline by the residual analysis' BIC margin;
    otherwise the loop reports ``none``. A parameter that ends on its physical
    bound is flagged: the mechanism cannot account for the whole residual.
+   **Stages** (``--stages``, default 2): the chosen switch stays on, the
+   residual left is diagnosed again and, unless it is noise, the switches not
+   yet chosen are calibrated on top of it and chosen by the same rule (BIC with
+   one more parameter). One mechanism rarely carries a whole residual.
 4. **Report.** ``results/loop/<experiment>.json`` (effect, mechanism, switch,
    parameters, rmse/r2 before and after, every candidate and run),
    ``results/loop/<experiment>.png`` (measured, baseline, with the mechanism;
@@ -49,6 +59,7 @@ import threading
 from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
@@ -71,6 +82,10 @@ class Switch:
     signatures: tuple = ()  # residual effects this mechanism produces
     grid: tuple = ()  # values scanned first when the response is not monotonic (default: the probe alone)
     override: bool = False  # a calibration-file value, passed through calibration_overrides, not a script parameter
+    # An element outside the plane model that the script adds to its output and that changes nothing in
+    # the simulation: added(value, run_dir, x) -> the y added at the run's own x, or None if that run
+    # cannot take it (then the model is rerun). Such a candidate is evaluated on the stage's base run.
+    added: object = None
 
     def argument(self, value):
         """The script argument that sets the parameter to ``value``."""
@@ -105,6 +120,27 @@ class Experiment:
     switches: tuple = field(default_factory=tuple)
 
 
+def shoulder_end_faces_added(value, run_dir, displacement_mm):
+    """The end faces' resistance (kN) at K = ``value`` on a resistance run's displacements (mm).
+
+    Exact, not an approximation: yade_scripts/resistance.py prescribes the pushed
+    sleeper's x motion and adds K * F1 * tanh(y / y_m) to the plane's push force,
+    so K changes nothing in the simulation. F1 (kN per unit K) and y_m come from
+    the run's summary.json; None if it lacks them (a run of an older script) or
+    if the run has the end faces on already.
+    """
+    try:
+        with open(os.path.join(run_dir, "summary.json")) as stream:
+            summary = json.load(stream)
+        per_unit_kN = float(summary["end_face_resistance_max_per_unit_K_kN"])
+        mobilisation_mm = float(summary["shoulder_mobilisation_mm"])
+        if float(summary.get("shoulder_pressure_coefficient", 0.0)) != 0.0:
+            return None
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return value * per_unit_kN * shoulder.mobilised_fraction(displacement_mm, mobilisation_mm)
+
+
 SWITCHES = {
     # Specimen: shear creep of the bitumen mortar (lib/bonds.py); eta from 1e2 (strong relaxation at the
     # test's strain rate) to 1e7 N s/m (none).
@@ -116,7 +152,7 @@ SWITCHES = {
     # Resistance: lib/shoulder.py; K from 0 to Rankine's passive value for 45 deg (the script's own bounds).
     "shoulder_pressure_coefficient": Switch(
         "shoulder_pressure_coefficient", "shoulder ballast on the sleeper's out-of-plane end faces",
-        shoulder.PRESSURE_COEFFICIENT_BOUNDS, 1.0, "-", signatures=("offset", "drift")),
+        shoulder.PRESSURE_COEFFICIENT_BOUNDS, 1.0, "-", signatures=("offset", "drift"), added=shoulder_end_faces_added),
     # Resistance: rails (2 x 60 kg/m over 0.67 m) and fastenings ~0.9 kN per sleeper; up to 3 kN
     # (heavier rail, an extra panel share).
     "rail_panel_load_kN": Switch("rail_panel_load_kN", "rail panel dead load on the sleepers",
@@ -186,6 +222,29 @@ class Model:
             return None
         return self.series(self.exp.baseline[0], run_name)
 
+    def added_run(self, base_csv, switch, value, run_name, out_dir):
+        """``switch``'s element added to the base run's curve, no rerun: the derived series' path, or None.
+
+        The derived series (``out_dir/derived/<run_name>.csv``) keeps the base run's
+        columns with the added part in ``added_<y>`` and the sum in the y column.
+        """
+        if switch.added is None or base_csv is None:
+            return None
+        frame = pd.read_csv(base_csv)
+        if self.exp.x not in frame or self.y_sim not in frame:
+            return None
+        extra = switch.added(value, os.path.dirname(base_csv), frame[self.exp.x].to_numpy(float))
+        if extra is None:
+            return None
+        frame[f"added_{self.y_sim}"] = extra
+        frame[self.y_sim] = frame[self.y_sim] + extra
+        path = os.path.join(out_dir, "derived", f"{run_name}.csv")
+        write_csv(path, frame)
+        print(f"loop ({self.exp.name}): {run_name} {switch.argument(value)} added to "
+              f"{os.path.relpath(base_csv, self.results)} (no rerun: the element changes nothing in the simulation)",
+              flush=True)
+        return path
+
     def baseline(self):
         # the resistance and track baselines share the settled bed: one builds it, the other waits
         # for it and loads it from the cache
@@ -220,7 +279,7 @@ def _score(m, curve, mask):
     return err["rss"] / max(err["n"], 1)
 
 
-def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1, baseline_value=0.0):
+def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1, baseline_value=0.0, base_csv=None, out_dir=None):
     """Calibrate one switch on the model; returns its runs and the best one.
 
     A scan of ``switch.grid`` (or the probe alone), then Gauss-Newton steps
@@ -231,6 +290,8 @@ def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1, baseline_value=0.0
     blew up, or a specimen never softened) is recorded and left out.
     ``baseline_value`` is the parameter's value in the baseline run (0: the
     switch is off there); the baseline is not a candidate of the result.
+    A switch with ``added`` is evaluated on ``base_csv`` (the baseline's series)
+    without a rerun where that run allows it, its series written to ``out_dir``.
     """
     m = model.ym
     lo_u, hi_u = switch.u_bounds()
@@ -241,7 +302,10 @@ def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1, baseline_value=0.0
 
     def evaluate(u):
         value = switch.from_u(u)
-        path = model.run(f"loop-{tag}{switch.name}-{next(counter)}", switch.argument(value), tolerate_failure=True)
+        name = f"loop-{tag}{switch.name}-{next(counter)}"
+        path = model.added_run(base_csv, switch, value, name, out_dir) if out_dir else None
+        if path is None:
+            path = model.run(name, switch.argument(value), tolerate_failure=True)
         if path is None:
             return {"value": value, "u": u, "failed": True}
         curve = model.curve(path)
@@ -288,26 +352,27 @@ def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1, baseline_value=0.0
                      for r in runs]}
 
 
-def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, tag="", settings=()):
-    """The whole loop for one experiment; returns its record (also written to out_dir)."""
-    model = Model(exp, results, resolution, measured_csv, settings)
-    base_csv = model.baseline()
-    xs, ys = read_columns(base_csv, [exp.x, model.y_sim], min_rows=2)
-    diagnosis = residual.diagnose(model.xm, model.ym, xs, ys, experiment=exp.name)
-    s0 = model.curve(base_csv)
-    mask = np.isfinite(s0)
+def _stage(model, exp, base, remaining, mask, max_runs, jobs, out_dir, tag):
+    """One stage: diagnose the residual of ``base``, calibrate every remaining switch on top of it, choose.
+
+    ``base`` holds the stage's base run: its series (``csv``), curve on the
+    measured grid, BIC and number of switch parameters already on (``k``).
+    A candidate is chosen if its BIC (k + 1 parameters) beats the base's by the
+    residual analysis' margin.
+    """
     m = model.ym
-    before = _error(m, s0, mask)
+    xs, ys = read_columns(base["csv"], [exp.x, model.y_sim], min_rows=2)
+    diagnosis = residual.diagnose(model.xm, model.ym, xs, ys, experiment=exp.name)
     effect = diagnosis["effect"]
+    base_err = _error(m, base["curve"], mask)
     # the mechanisms the effect points to first, then the experiment's other switches
-    candidates = sorted(exp.switches, key=lambda name: effect not in SWITCHES[name].signatures)
+    candidates = sorted(remaining, key=lambda name: effect not in SWITCHES[name].signatures)
     # candidates side by side, each one's scan in parallel: RUN_SLOTS keeps the runs to --jobs
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, len(candidates))) as pool:
-        tried = list(pool.map(lambda name: calibrate(model, SWITCHES[name], s0, mask, max_runs, tag, jobs),
-                              candidates))
+        tried = list(pool.map(lambda name: calibrate(model, SWITCHES[name], base["curve"], mask, max_runs, tag, jobs,
+                                                     base_csv=base["csv"], out_dir=out_dir), candidates))
     tried = [c for c in tried if c["best"] is not None] + [c for c in tried if c["best"] is None]
-    scale = float(np.std(m)) or 1.0
-    none_bic = residual.bic(before["rss"], before["n"], 0, scale)
+    n = int(mask.sum())
     for c in tried:
         if c["best"] is None:
             c.update(rmse_after=None, r2_after=None, n_points_after=0, bic=None)  # every run failed
@@ -316,32 +381,100 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
         err = _error(m, c["best"]["curve"], mask)
         mse = err["rss"] / max(err["n"], 1)
         c.update(rmse_after=err["rmse"], r2_after=err["r2"], n_points_after=err["n"],
-                 bic=residual.bic(mse * before["n"], before["n"], 1, scale))
+                 bic=residual.bic(mse * n, n, base["k"] + 1, base["scale"]))
     usable = [c for c in tried if c["bic"] is not None]
     winner = min(usable, key=lambda c: c["bic"]) if usable else None
-    chosen = winner if winner and winner["bic"] < none_bic - residual.BIC_MARGIN else None
-    after_curve = chosen["best"]["curve"] if chosen else s0
+    chosen = winner if winner and winner["bic"] < base["bic"] - residual.BIC_MARGIN else None
+    return {"effect": effect, "effect_parameters": diagnosis["parameters"],
+            "diagnosed_mechanism": diagnosis.get("mechanism"),
+            "base": os.path.relpath(base["csv"], model.results), "rmse_before": base_err["rmse"],
+            "r2_before": base_err["r2"], "bic_before": base["bic"], "tried": tried, "winner": winner, "chosen": chosen}
+
+
+def _chosen_series(model, chosen):
+    path = chosen["best"]["series"]
+    return path if os.path.isabs(path) else os.path.join(model.results, path)
+
+
+def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, tag="", settings=(), max_stages=2):
+    """The whole loop for one experiment; returns its record (also written to out_dir).
+
+    Stage 1 takes the baseline; each later stage starts from the previous
+    stage's chosen run (its switch kept on), re-diagnoses what is left and tries
+    the switches not yet chosen. It stops after ``max_stages``, when no candidate
+    beats the stage's base, when no switch is left, or when what is left is
+    noise (diagnosed effect ``none``).
+    """
+    model = Model(exp, results, resolution, measured_csv, settings)
+    base_csv = model.baseline()
+    s0 = model.curve(base_csv)
+    mask = np.isfinite(s0)
+    m = model.ym
+    before = _error(m, s0, mask)
+    scale = float(np.std(m)) or 1.0
+    none_bic = residual.bic(before["rss"], before["n"], 0, scale)
+    base = {"csv": base_csv, "curve": s0, "bic": none_bic, "k": 0, "scale": scale}
+    remaining, stages, on = list(exp.switches), [], []
+    stop = "no switch left"
+    while remaining:
+        if len(stages) >= max(1, max_stages):
+            stop = f"--stages {max_stages} reached"
+            break
+        if stages:  # what is left after the last stage: structure, or noise?
+            xs, ys = read_columns(base["csv"], [exp.x, model.y_sim], min_rows=2)
+            if residual.diagnose(model.xm, model.ym, xs, ys, experiment=exp.name)["effect"] == "none":
+                stop = "the residual left is noise (effect none)"
+                break
+        stage_model = Model(exp, results, resolution, measured_csv,
+                            tuple(settings) + tuple(SWITCHES[c["switch"]].argument(c["value"]) for c in on))
+        stage = _stage(stage_model, exp, base, remaining, mask, max_runs, jobs, out_dir,
+                       f"{tag}s{len(stages) + 1}-" if stages else tag)
+        stages.append(stage)
+        if stage["chosen"] is None:
+            stop = f"no candidate of stage {len(stages)} beat its base by the BIC margin"
+            break
+        chosen = stage["chosen"]
+        on.append(chosen)
+        remaining.remove(chosen["switch"])
+        base = {"csv": _chosen_series(model, chosen), "curve": chosen["best"]["curve"], "bic": chosen["bic"],
+                "k": len(on), "scale": scale}
+    first = stages[0]
+    after_curve = base["curve"]
     after = _error(m, after_curve, mask)
     record = {
         "experiment": exp.name, "resolution": resolution,
         "measured": os.path.relpath(measured_csv, ROOT) if measured_csv.startswith(ROOT) else measured_csv,
         "x_column": exp.x, "y_column": exp.y, "baseline": os.path.relpath(base_csv, results),
-        "effect": effect, "effect_parameters": diagnosis["parameters"],
-        "diagnosed_mechanism": diagnosis.get("mechanism"),
-        "mechanism": chosen["mechanism"] if chosen else "none",
-        "switch": chosen["switch"] if chosen else None,
-        "parameters": {chosen["switch"]: chosen["value"]} if chosen else {},
-        "at_bound": chosen["at_bound"] if chosen else None,
+        "effect": first["effect"], "effect_parameters": first["effect_parameters"],
+        "diagnosed_mechanism": first["diagnosed_mechanism"],
+        "mechanism": " + ".join(c["mechanism"] for c in on) if on else "none",
+        "switch": on[0]["switch"] if on else None,
+        "switches": [c["switch"] for c in on],
+        "parameters": {c["switch"]: c["value"] for c in on},
+        "at_bound": any(c["at_bound"] for c in on) if on else None,
+        "at_bound_switches": [c["switch"] for c in on if c["at_bound"]],
         "rmse_before": before["rmse"], "rmse_after": after["rmse"],
         "r2_before": before["r2"], "r2_after": after["r2"], "n_points": before["n"], "n_points_after": after["n"],
-        "bic_baseline": none_bic, "bic_margin": residual.BIC_MARGIN,
-        "candidates": [{k: v for k, v in c.items() if k != "best"} for c in tried],
+        "bic_baseline": none_bic, "bic_after": base["bic"], "bic_margin": residual.BIC_MARGIN,
+        "candidates": [{k: v for k, v in c.items() if k != "best"} for c in first["tried"]],
+        "stages": [{"stage": i + 1, "base": st["base"], "effect": st["effect"],
+                    "effect_parameters": st["effect_parameters"], "rmse_before": st["rmse_before"],
+                    "r2_before": st["r2_before"], "bic_before": st["bic_before"],
+                    "chosen": ({"switch": st["chosen"]["switch"], "value": st["chosen"]["value"],
+                                "at_bound": st["chosen"]["at_bound"], "rmse_after": st["chosen"]["rmse_after"],
+                                "r2_after": st["chosen"]["r2_after"], "bic": st["chosen"]["bic"]}
+                               if st["chosen"] else None),
+                    "candidates": [{k: v for k, v in c.items() if k != "best"} for c in st["tried"]]}
+                   for i, st in enumerate(stages)],
+        "stopped_because": stop,
     }
     os.makedirs(out_dir, exist_ok=True)
     residual_label = "residual after"
-    if chosen:
-        label, shown = f"{chosen['switch']}={chosen['value']:.4g}", after_curve
-    elif winner:  # show the best that was tried, and say it was not chosen
+    if on:
+        label = " + ".join(f"{c['switch']}={c['value']:.4g}" for c in on)
+        shown = after_curve
+    elif first["winner"]:  # show the best that was tried, and say it was not chosen
+        winner = first["winner"]
         label, shown = f"best tried, not chosen: {winner['switch']}={winner['value']:.4g}", winner["best"]["curve"]
         residual_label = "residual, best tried (not chosen)"
     else:
@@ -373,12 +506,17 @@ def main(argv=None):
                         help="use this curve as the experiment's measured data (same columns as the shipped one)")
     parser.add_argument("--max-runs", type=int, default=2, help="Gauss-Newton reruns per candidate mechanism after its scan (>= 0)")
     parser.add_argument("--jobs", type=int, default=2, help="candidate mechanisms calibrated in parallel")
+    parser.add_argument("--stages", type=int, default=2,
+                        help="mechanisms added one after another at most (each stage re-diagnoses what is left and "
+                             "tries the switches not yet chosen on top of the last choice; >= 1)")
     parser.add_argument("--tag", default="", help="prefix of the loop's run folders")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="script parameter given to every run of the loop, baseline included (e.g. cache_dir=...)")
     args = parser.parse_args(argv)
     if args.max_runs < 0:
         parser.error("--max-runs must be >= 0")
+    if args.stages < 1:
+        parser.error("--stages must be >= 1")
     results = _abs(args.results)
     out_dir = os.path.join(results, "loop")
     measured = {}
@@ -396,15 +534,16 @@ def main(argv=None):
 
     def one(name):
         return close_loop(EXPERIMENTS[name], results, args.resolution, inputs[name], args.max_runs, args.jobs,
-                          out_dir, args.tag, args.set)
+                          out_dir, args.tag, args.set, args.stages)
 
     # the experiments side by side too (the slots bound the runs)
     with concurrent.futures.ThreadPoolExecutor(max_workers=len(args.experiments)) as pool:
         records = dict(zip(args.experiments, pool.map(one, args.experiments)))
     summary = {}
     for name, rec in records.items():
-        summary[name] = {k: rec[k] for k in ("effect", "mechanism", "switch", "parameters", "at_bound", "rmse_before",
-                                             "rmse_after", "r2_before", "r2_after", "measured", "figure")}
+        summary[name] = {k: rec[k] for k in ("effect", "mechanism", "switch", "switches", "parameters", "at_bound",
+                                             "rmse_before", "rmse_after", "r2_before", "r2_after", "measured",
+                                             "figure")}
         print(f"loop {name}: effect {rec['effect']}, mechanism {rec['mechanism']} {rec['parameters']}; "
               f"RMSE {rec['rmse_before']:.4g} -> {rec['rmse_after']:.4g}, R2 {rec['r2_before']:.3f} -> "
               f"{rec['r2_after']:.3f}", flush=True)

@@ -15,6 +15,7 @@ import pandas as pd
 import pytest
 
 from analysis import resistance as eq1
+from calibration import loop
 from conftest import ROOT, requires_yade, run_yade
 
 pytestmark = requires_yade
@@ -158,6 +159,19 @@ def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke, tmp_pa
     assert record["switch"] == "shoulder_pressure_coefficient", record["candidates"]
     assert record["parameters"]["shoulder_pressure_coefficient"] == pytest.approx(2.5, rel=0.1)
     assert record["rmse_after"] <= 0.5 * record["rmse_before"]
+    # The end faces change nothing in the simulation, so the loop adds them to the baseline without a
+    # rerun; that must be exactly what the script gives when it runs with them on (the hidden run).
+    shoulder_runs = [c for c in record["candidates"] if c["switch"] == "shoulder_pressure_coefficient"][0]["runs"]
+    assert all(r["series"].startswith(os.path.join("loop", "derived")) for r in shoulder_runs[1:])
+    base_dir = tmp_path / "results" / "resistance" / "seed1"
+    base = pd.read_csv(base_dir / "series.csv")
+    hidden = pd.read_csv(measured)
+    n = min(len(base), len(hidden))
+    added = loop.shoulder_end_faces_added(2.5, str(base_dir), base["displacement_mm"].to_numpy()[:n])
+    assert np.allclose(base["displacement_mm"][:n], hidden["displacement_mm"][:n], atol=1e-9), "same push"
+    assert np.allclose(base["resistance_kN"].to_numpy()[:n] + added, hidden["resistance_kN"][:n], rtol=1e-9, atol=1e-9)
+    # what is left after the end faces is noise: no second stage
+    assert len(record["stages"]) == 1, record["stopped_because"]
 
 
 def test_rails_restraining_the_uplift_hold_the_sleeper_down_and_raise_the_resistance(smoke):

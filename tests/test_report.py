@@ -332,3 +332,18 @@ def test_closed_loop_record_shows_the_model_error_before_and_after(results_tree,
     assert "shoulder_pressure_coefficient=5.83 (at its bound) (model rerun)" in row
     assert "19.25" in row and "18.4" in row
     assert not any(ln.startswith("| summary.json") for ln in rows), "summary.json is not a record of its own"
+
+
+def test_closed_loop_record_of_two_stages_names_both_switches(results_tree, tmp_path):
+    record = {"experiment": "resistance", "effect": "offset", "mechanism": "uplift restraint + end faces",
+              "switch": "sleeper_uplift_stiffness_kN_mm", "switches": ["sleeper_uplift_stiffness_kN_mm",
+                                                                        "shoulder_pressure_coefficient"],
+              "parameters": {"sleeper_uplift_stiffness_kN_mm": 300.0, "shoulder_pressure_coefficient": 2.5},
+              "at_bound": True, "at_bound_switches": ["sleeper_uplift_stiffness_kN_mm"], "rmse_before": 19.1,
+              "rmse_after": 9.0, "r2_before": -48.0, "r2_after": -10.0, "y_column": "resistance_kN",
+              "candidates": [], "stages": []}
+    (results_tree / "loop" / "resistance.json").write_text(json.dumps(record))
+    md, _ = build(results_tree, tmp_path / "report")
+    row = [ln for ln in md.split("## 3.")[1].splitlines() if ln.startswith("| resistance.json")][0]
+    assert ("sleeper_uplift_stiffness_kN_mm=300 (at its bound) + shoulder_pressure_coefficient=2.5 (model rerun)"
+            in row)

@@ -8,7 +8,10 @@ Table 2, the largest contact overlaps, particle counts; and a picture of the
 bed coloured by layer.
 
 Run:   yade -n -x yade_scripts/bed.py [name=value ...]
-Writes results/bed/<run>/{bed.json, particles.csv, bed.png, params.json}.
+Writes results/bed/<run>/{bed.json, summary.json (the same), particles.csv, bed.png, params.json}.
+Under yade-batch with yade_scripts/beds.table it settles the 8/16/24 cm beds as
+parallel jobs, so that the resistance and track runs of `make study` load them
+from the cache.
 """
 import math
 import os
@@ -128,6 +131,7 @@ report = {
 }
 with results.RunFolder(p["results_dir"], "bed", run_name) as out:
     out.write_json("bed.json", report)
+    out.write_json("summary.json", report)  # what lib.sweep checks for a finished row
     out.write_csv("particles.csv", particles)
     out.write_json("params.json", {"parameters": p, "bed_calibration": bed_cal, "provenance": results.provenance()})
     bed_figure(particles, out.file("bed.png"), title=f"bed {run_name}: {report['counts']}")

@@ -163,12 +163,14 @@ if p["vtk"]:
 samples_taken = [0]
 
 
-# fully mobilised end-face friction (kN): constant, the normal force does not change in the push
-end_faces_max_kN = float(shoulder.end_face_resistance_kN(
-    np.inf, p["shoulder_pressure_coefficient"], bed_cal["sleeper_friction"],
+# fully mobilised end-face friction (kN): constant, the normal force does not change in the push.
+# It is linear in K; the value per unit K lets the loop add the end faces to a run without rerunning it.
+end_faces_max_per_unit_K_kN = float(shoulder.end_face_resistance_kN(
+    np.inf, 1.0, bed_cal["sleeper_friction"],
     bed_cal["ballast_bulk_density_kg_m3"] * shoulder.GRAVITY_M_S2, bed.SLEEPER_TOP_WIDTH_M,
     bed.SLEEPER_BOTTOM_WIDTH_M, bed.SLEEPER_HEIGHT_M, bed.BURIED_DEPTH_M,
     mobilisation_mm=p["shoulder_mobilisation_mm"]))
+end_faces_max_kN = p["shoulder_pressure_coefficient"] * end_faces_max_per_unit_K_kN
 
 
 def end_faces_kN(y_mm):
@@ -231,6 +233,8 @@ summary = {
     "rail_panel_load_kN": p["rail_panel_load_kN"], "rail_panel_settle_steps": rail_panel["settle_steps"],
     "shoulder_pressure_coefficient": p["shoulder_pressure_coefficient"],
     "end_face_resistance_max_kN": end_faces_max_kN,
+    "end_face_resistance_max_per_unit_K_kN": end_faces_max_per_unit_K_kN,
+    "shoulder_mobilisation_mm": p["shoulder_mobilisation_mm"],
     "sleeper_uplift_stiffness_kN_mm": p["sleeper_uplift_stiffness_kN_mm"],
     "uplift_restraint_max_kN": float(series["uplift_restraint_kN"].max()),
     "uplift_restraint_cap_kN": bed_ranges.UPLIFT_RESTRAINT_CAP_KN,

@@ -1,0 +1,134 @@
+"""The closed loop's stages and its no-rerun elements (calibration/loop.py), without yade.
+
+The resistance model is replaced by a stand-in with three mechanisms of known,
+distinct shapes, switched by the script parameters the loop really sets. The
+"measured" curve carries one or two of them; the loop is not told which. The
+stand-in writes what yade_scripts/resistance.py writes for the shoulder's end
+faces (the per-unit-K force and the mobilisation length in summary.json), so the
+loop can add them to a run without rerunning it, as it does with the real script.
+"""
+import json
+import os
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from calibration import loop
+from lib import shoulder
+
+END_FACES_PER_UNIT_K_KN = 0.33  # the stand-in's F1 (kN per unit K)
+MOBILISATION_MM = 1.0
+
+
+def _plane(y_mm, rail_kN, uplift_kN_mm):
+    """Stand-in plane resistance (kN): base friction, more of it under the rail panel's weight (at once),
+    and a crib term that grows past 1 mm only when the rails hold the sleeper down (saturating in k)."""
+    base = 2.5 * (1 - np.exp(-y_mm / 0.3))
+    rail = 0.7 * rail_kN * (1 - np.exp(-y_mm / 0.1))
+    held = 3.0 * (1 - np.exp(-uplift_kN_mm / 30.0)) * np.maximum(y_mm - 1.0, 0.0)
+    return base + rail + held
+
+
+def _total(y_mm, rail_kN=0.0, uplift_kN_mm=0.0, k=0.0):
+    return _plane(y_mm, rail_kN, uplift_kN_mm) + k * END_FACES_PER_UNIT_K_KN * np.tanh(y_mm / MOBILISATION_MM)
+
+
+class StandIn(loop.Model):
+    """loop.Model whose runs evaluate :func:`_total` instead of running yade."""
+
+    calls = []
+
+    def run(self, run_name, *extra, tolerate_failure=False):
+        values = {"rail_panel_load_kN": 0.0, "sleeper_uplift_stiffness_kN_mm": 0.0,
+                  "shoulder_pressure_coefficient": 0.0}
+        for arg in (*self.settings, *extra):
+            found = re.fullmatch(r"(\w+)=([0-9.eE+-]+)", arg)
+            if found and found.group(1) in values:
+                values[found.group(1)] = float(found.group(2))
+        y = np.linspace(0.0, 6.0, 241)
+        folder = os.path.join(self.results, "resistance", run_name)
+        os.makedirs(folder, exist_ok=True)
+        pd.DataFrame({"displacement_mm": y,
+                      "resistance_kN": _total(y, values["rail_panel_load_kN"], values["sleeper_uplift_stiffness_kN_mm"],
+                                              values["shoulder_pressure_coefficient"])}).to_csv(
+            os.path.join(folder, "series.csv"), index=False)
+        with open(os.path.join(folder, "summary.json"), "w") as stream:
+            json.dump({"end_face_resistance_max_per_unit_K_kN": END_FACES_PER_UNIT_K_KN,
+                       "shoulder_mobilisation_mm": MOBILISATION_MM,
+                       "shoulder_pressure_coefficient": values["shoulder_pressure_coefficient"]}, stream)
+        StandIn.calls.append(values)
+        return os.path.join(folder, "series.csv")
+
+
+def _loop(tmp_path, monkeypatch, stages, noise_kN=0.0, **hidden):
+    y = np.linspace(0.0, 6.0, 61)
+    q = _total(y, **hidden) + np.random.default_rng(5).normal(0.0, noise_kN, y.size) if noise_kN else _total(y, **hidden)
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    measured = tmp_path / "measured.csv"
+    pd.DataFrame({"displacement_mm": y, "resistance_kN": q}).to_csv(measured, index=False)
+    monkeypatch.setattr(loop, "Model", StandIn)
+    StandIn.calls = []
+    results = tmp_path / "results"
+    return loop.close_loop(loop.EXPERIMENTS["resistance"], str(results), "smoke", str(measured), max_runs=3, jobs=1,
+                           out_dir=str(results / "loop"), max_stages=stages)
+
+
+def test_two_hidden_mechanisms_are_found_one_stage_after_the_other(tmp_path, monkeypatch):
+    record = _loop(tmp_path, monkeypatch, stages=2, uplift_kN_mm=100.0, k=4.0)
+    assert sorted(record["switches"]) == ["shoulder_pressure_coefficient", "sleeper_uplift_stiffness_kN_mm"]
+    # Greedy, not joint: stage 1's uplift spring also absorbs part of the end faces' share (it goes to its
+    # bound, 300 against the hidden 100, nearly saturated in this law), so stage 2 finds less K than hidden.
+    assert 0.6 * 4.0 < record["parameters"]["shoulder_pressure_coefficient"] <= 1.05 * 4.0
+    assert record["rmse_after"] < 0.05 * record["rmse_before"]
+    assert [s["stage"] for s in record["stages"]] == [1, 2]
+    first, second = record["stages"]
+    assert second["rmse_before"] == pytest.approx(first["chosen"]["rmse_after"]), "stage 2 starts from stage 1's choice"
+    assert record["rmse_after"] < first["chosen"]["rmse_after"], "the second mechanism lowers the error further"
+    assert record["bic_after"] < first["chosen"]["bic"] - loop.residual.BIC_MARGIN
+    assert " + " in record["mechanism"]
+    # stage 2 tries only what stage 1 left, with stage 1's switch on in every run
+    assert first["chosen"]["switch"] not in {c["switch"] for c in second["candidates"]}
+    assert os.path.exists(tmp_path / "results" / "loop" / "resistance.json")
+
+
+def test_one_stage_takes_one_mechanism(tmp_path, monkeypatch):
+    two = _loop(tmp_path / "two", monkeypatch, stages=2, uplift_kN_mm=100.0, k=4.0)
+    one = _loop(tmp_path / "one", monkeypatch, stages=1, uplift_kN_mm=100.0, k=4.0)
+    assert len(one["switches"]) == 1 and len(one["stages"]) == 1
+    assert "--stages 1" in one["stopped_because"]
+    assert one["rmse_after"] > 2 * two["rmse_after"]
+
+
+def test_a_noise_residual_ends_the_stages(tmp_path, monkeypatch):
+    # the rail panel alone, hidden under noise: once it is found, what is left is noise
+    record = _loop(tmp_path, monkeypatch, stages=3, noise_kN=0.02, rail_kN=2.0)
+    assert record["switches"] == ["rail_panel_load_kN"]
+    assert record["parameters"]["rail_panel_load_kN"] == pytest.approx(2.0, rel=0.05)
+    assert len(record["stages"]) == 1 and "noise" in record["stopped_because"]
+
+
+def test_the_end_faces_are_added_without_a_rerun(tmp_path, monkeypatch):
+    record = _loop(tmp_path, monkeypatch, stages=1, k=3.0)
+    assert record["switch"] == "shoulder_pressure_coefficient"
+    assert record["parameters"]["shoulder_pressure_coefficient"] == pytest.approx(3.0, rel=1e-6)
+    shoulder_runs = [c for c in record["candidates"] if c["switch"] == "shoulder_pressure_coefficient"][0]["runs"]
+    assert all(r["series"].startswith(os.path.join("loop", "derived")) for r in shoulder_runs[1:])
+    assert not any(c["shoulder_pressure_coefficient"] for c in StandIn.calls), "no model run had the end faces on"
+    derived = pd.read_csv(tmp_path / "results" / shoulder_runs[-1]["series"])
+    y = derived["displacement_mm"].to_numpy()
+    assert np.allclose(derived["resistance_kN"], _total(y, k=shoulder_runs[-1]["value"]), atol=1e-6)
+    assert np.allclose(derived["added_resistance_kN"],
+                       shoulder_runs[-1]["value"] * END_FACES_PER_UNIT_K_KN * shoulder.mobilised_fraction(y), atol=1e-6)
+
+
+def test_a_run_that_cannot_take_the_end_faces_is_rerun(tmp_path):
+    folder = tmp_path / "old"
+    folder.mkdir()
+    (folder / "summary.json").write_text(json.dumps({"shoulder_pressure_coefficient": 0.0}))  # an older script's
+    assert loop.shoulder_end_faces_added(2.0, str(folder), np.array([0.0, 1.0])) is None
+    (folder / "summary.json").write_text(json.dumps({"end_face_resistance_max_per_unit_K_kN": 0.3,
+                                                     "shoulder_mobilisation_mm": 1.0,
+                                                     "shoulder_pressure_coefficient": 1.5}))
+    assert loop.shoulder_end_faces_added(2.0, str(folder), np.array([0.0, 1.0])) is None, "end faces on already"
