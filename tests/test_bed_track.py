@@ -169,7 +169,7 @@ def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke, tmp_pa
     n = min(len(base), len(hidden))
     added = loop.shoulder_end_faces_added(2.5, str(base_dir), base["displacement_mm"].to_numpy()[:n])
     assert np.allclose(base["displacement_mm"][:n], hidden["displacement_mm"][:n], atol=1e-9), "same push"
-    assert np.allclose(base["resistance_kN"].to_numpy()[:n] + added, hidden["resistance_kN"][:n], rtol=1e-9, atol=1e-9)
+    assert np.allclose(base["resistance_kN"].to_numpy()[:n] + added, hidden["resistance_kN"][:n], rtol=0, atol=1e-6)  # CSV: 9 digits
     # what is left after the end faces is noise: no second stage
     assert len(record["stages"]) == 1, record["stopped_because"]
 
