@@ -35,8 +35,8 @@ For each experiment that has a measured (or reference) curve:
    residual left is diagnosed again and, unless it is noise, the switches not
    yet chosen are calibrated on top of it and chosen by the same rule (BIC with
    one more parameter). One mechanism rarely carries a whole residual.
-4. **Report.** ``results/loop/<experiment>.json`` (effect, mechanism, switch,
-   parameters, rmse/r2 before and after, every candidate and run),
+4. **Report.** ``results/loop/<experiment>.json`` (effect, mechanism, switch(es),
+   parameters, rmse/r2 before and after, every stage, candidate and run, why it stopped),
    ``results/loop/<experiment>.png`` (measured, baseline, with the mechanism;
    residuals before and after) and ``results/loop/summary.json``.
 
@@ -405,6 +405,8 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
     beats the stage's base, when no switch is left, or when what is left is
     noise (diagnosed effect ``none``).
     """
+    if not exp.switches:
+        raise SystemExit(f"loop: experiment {exp.name!r} has no model switch to try")
     model = Model(exp, results, resolution, measured_csv, settings)
     base_csv = model.baseline()
     s0 = model.curve(base_csv)
