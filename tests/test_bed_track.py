@@ -81,8 +81,11 @@ def test_ballast_friction_is_set_on_the_cached_bed_and_raises_the_resistance(smo
     assert mean_q["rhi"] > 1.1 * mean_q["rlo"], f"friction 1.0 vs 0.5: {mean_q['rhi']:.2f} vs {mean_q['rlo']:.2f} kN"
 
 
-@pytest.mark.xfail(strict=True, reason="issue 3 target not reached: the smoke resistance curve is stick-slip noise "
-                   "around ~1 kN (a handful of crib contacts), and Eq. 1 fits it with R2 ~0.1-0.2")
+# Not strict: the outcome depends on the machine. The smoke curve is the stick-slip of a handful of crib
+# contacts, and the last bits of floating point decide it: Eq. 1 fitted it with R2 ~0.1-0.2 on one
+# machine and 0.79 on another (2026-12-16, same build and seed). Issue 3 keeps this target open.
+@pytest.mark.xfail(strict=False, reason="issue 3 target not met on every machine: the smoke resistance curve is "
+                   "stick-slip of a few crib contacts; Eq. 1 fits it with R2 0.1-0.8 depending on the machine")
 def test_resistance_eq1_fits_own_curve(smoke):
     series = pd.read_csv(smoke["root"] / "resistance" / "r" / "series.csv")
     y, q = series["displacement_mm"].to_numpy(), series["resistance_kN"].to_numpy()
