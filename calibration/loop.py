@@ -352,17 +352,21 @@ def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1, baseline_value=0.0
                      for r in runs]}
 
 
-def _stage(model, exp, base, remaining, mask, max_runs, jobs, out_dir, tag):
-    """One stage: diagnose the residual of ``base``, calibrate every remaining switch on top of it, choose.
+def _diagnose(model, exp, csv):
+    """The residual analysis of a run's series against the measured curve."""
+    xs, ys = read_columns(csv, [exp.x, model.y_sim], min_rows=2)
+    return residual.diagnose(model.xm, model.ym, xs, ys, experiment=exp.name)
+
+
+def _stage(model, exp, base, diagnosis, remaining, mask, max_runs, jobs, out_dir, tag):
+    """One stage: calibrate every remaining switch on top of ``base``, choose.
 
     ``base`` holds the stage's base run: its series (``csv``), curve on the
-    measured grid, BIC and number of switch parameters already on (``k``).
-    A candidate is chosen if its BIC (k + 1 parameters) beats the base's by the
-    residual analysis' margin.
+    measured grid, BIC and number of switch parameters already on (``k``);
+    ``diagnosis`` is the residual analysis of that run. A candidate is chosen
+    if its BIC (k + 1 parameters) beats the base's by the residual analysis' margin.
     """
     m = model.ym
-    xs, ys = read_columns(base["csv"], [exp.x, model.y_sim], min_rows=2)
-    diagnosis = residual.diagnose(model.xm, model.ym, xs, ys, experiment=exp.name)
     effect = diagnosis["effect"]
     base_err = _error(m, base["curve"], mask)
     # the mechanisms the effect points to first, then the experiment's other switches
@@ -422,14 +426,13 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
         if len(stages) >= max(1, max_stages):
             stop = f"--stages {max_stages} reached"
             break
-        if stages:  # what is left after the last stage: structure, or noise?
-            xs, ys = read_columns(base["csv"], [exp.x, model.y_sim], min_rows=2)
-            if residual.diagnose(model.xm, model.ym, xs, ys, experiment=exp.name)["effect"] == "none":
-                stop = "the residual left is noise (effect none)"
-                break
+        diagnosis = _diagnose(model, exp, base["csv"])
+        if stages and diagnosis["effect"] == "none":  # what the last stage left is noise
+            stop = "the residual left is noise (effect none)"
+            break
         stage_model = Model(exp, results, resolution, measured_csv,
                             tuple(settings) + tuple(SWITCHES[c["switch"]].argument(c["value"]) for c in on))
-        stage = _stage(stage_model, exp, base, remaining, mask, max_runs, jobs, out_dir,
+        stage = _stage(stage_model, exp, base, diagnosis, remaining, mask, max_runs, jobs, out_dir,
                        f"{tag}s{len(stages) + 1}-" if stages else tag)
         stages.append(stage)
         if stage["chosen"] is None:
