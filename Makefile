@@ -10,7 +10,7 @@ YADE := yade -n -x
 JOBS ?= 2
 # Where the sweeps run: local (yade-batch here) or slurm (a SLURM job array per table; docs/cluster.md).
 ENGINE ?= local
-DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest
+DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-pytest-xdist
 RESULTS := results
 
 .PHONY: help deps test study specimen resistance thickness speed loop report bed beds resistance-rate calibrate-specimen calibrate-resistance bench lab-curve loads clean
@@ -45,8 +45,11 @@ deps:
 	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
 	fi
 
+# The suite runs on JOBS workers (pytest-xdist), one test module per worker at a time, so that a
+# module's shared runs stay in one process; the smoke bed is settled once for every worker
+# (tests/conftest.py). --durations prints where the time went.
 test: deps
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q -n $(JOBS) --dist loadscope --durations=15 tests
 
 # beds first: it settles the 8/16/24 cm beds side by side, and resistance, thickness, speed and the loop
 # then load them from the cache. The wall time goes to results/study_wall_time.json (make bench reports it).

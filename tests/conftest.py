@@ -1,4 +1,6 @@
 """Shared fixtures: the repository root on sys.path, and running yade scripts."""
+import fcntl
+import json
 import os
 import shutil
 import subprocess
@@ -25,3 +27,73 @@ def run_yade(script, *args, env=None, cwd=None, timeout=600):
         full_env.update(env)
     return subprocess.run(["yade", "-n", "-x", os.path.join(ROOT, script), *args], capture_output=True,
                           text=True, env=full_env, cwd=cwd or ROOT, timeout=timeout)
+
+
+def shared_dir(tmp_path_factory):
+    """A folder that every worker of this test session sees (under pytest-xdist, the workers' common parent)."""
+    base = tmp_path_factory.getbasetemp()
+    root = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    folder = root / "shared"
+    folder.mkdir(exist_ok=True)
+    return folder
+
+
+def build_once(folder, build):
+    """Make ``folder`` with ``build(folder)`` once per session, whichever worker asks first.
+
+    The others wait on a file lock and reuse the result; a build that failed is
+    not retried (each waiting test fails with its message).
+    """
+    lock, failed = folder.with_name(folder.name + ".lock"), folder.with_name(folder.name + ".failed")
+    with open(lock, "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        if failed.exists():
+            pytest.fail(f"the shared {folder.name} failed to build (in this or another worker):\n{failed.read_text()}")
+        if not (folder / ".done").exists():
+            folder.mkdir(exist_ok=True)
+            try:
+                build(folder)
+            except BaseException as error:
+                failed.write_text(f"{type(error).__name__}: {str(error)[-4000:]}")
+                raise
+            (folder / ".done").write_text("built\n")
+    return folder
+
+
+def _ok(out):
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+
+
+SMOKE_BED_ARGS = ("resolution=smoke", "seed=3")
+
+
+@pytest.fixture(scope="session")
+def smoke(tmp_path_factory):
+    """The smoke bed (seed 3), built and settled once per session, with its two baseline runs.
+
+    Runs (under ``root``): ``bed/b``; ``resistance/r``, the middle sleeper pushed
+    to 3 mm; ``track/t``, two Eq. 2 load cycles. Both load the bed from the
+    cache ``root/cache``, as repeated runs of the study do. Tests add their own
+    runs beside them under names of their own.
+    """
+    def build(root):
+        common = [*SMOKE_BED_ARGS, f"results_dir={root}", f"cache_dir={root / 'cache'}"]
+        _ok(run_yade("yade_scripts/bed.py", *common, "run_name=b", timeout=1200))
+        _ok(run_yade("yade_scripts/resistance.py", *common, "run_name=r", "max_displacement_mm=3", timeout=900))
+        _ok(run_yade("yade_scripts/track.py", *common, "run_name=t", "cycles=2", timeout=900))
+
+    root = build_once(shared_dir(tmp_path_factory) / "smoke_bed", build)
+    bed = json.loads((root / "bed" / "b" / "bed.json").read_text())
+    return {"root": root, "bed": bed, "common": [*SMOKE_BED_ARGS, f"cache_dir={root / 'cache'}"]}
+
+
+# Modules that start first, in this order. Under pytest-xdist each worker takes the next module
+# when it is free, so the longest go first and the smoke bed's builder leads: while it settles
+# the bed, the other worker runs modules that do not need it. The rest keep their file order.
+FIRST_MODULES = ("test_bed_track.py", "test_loop.py", "test_specimen.py", "test_absorbing.py",
+                 "test_loop_resistance.py", "test_resistance_switches.py", "test_track_switches.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(FIRST_MODULES)}
+    items.sort(key=lambda item: rank.get(os.path.basename(str(item.fspath)), len(FIRST_MODULES)))

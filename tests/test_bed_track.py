@@ -1,41 +1,21 @@
 """Smoke runs of the ballast bed, the longitudinal resistance test and the track load (under yade).
 
-One smoke bed is built and settled once (into a temporary cache); the
-resistance and track runs load it from there, as repeated runs of the study do.
-The bounds are physical or geometric tolerances, stated where they are used.
+The smoke bed is built and settled once per session (the ``smoke`` fixture of
+conftest.py, shared by every worker); the resistance and track runs load it
+from its cache, as repeated runs of the study do. The bounds are physical or
+geometric tolerances, stated where they are used.
 """
 import json
 import os
-import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from analysis import resistance as eq1
-from calibration import loop
-from conftest import ROOT, requires_yade, run_yade
+from conftest import requires_yade, run_yade
 
 pytestmark = requires_yade
-
-
-def _ok(out):
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-
-
-@pytest.fixture(scope="module")
-def smoke(tmp_path_factory):
-    root = tmp_path_factory.mktemp("bedtrack")
-    common = ["resolution=smoke", f"results_dir={root}", f"cache_dir={root / 'cache'}", "seed=3"]
-    _ok(run_yade("yade_scripts/bed.py", *common, "run_name=b", timeout=1200))
-    bed = json.loads((root / "bed" / "b" / "bed.json").read_text())
-    out = run_yade("yade_scripts/resistance.py", *common, "run_name=r", "max_displacement_mm=3", timeout=900)
-    _ok(out)
-    track = run_yade("yade_scripts/track.py", *common, "run_name=t", "cycles=2", timeout=900)
-    _ok(track)
-    return {"root": root, "bed": bed, "resistance_log": out.stdout}
 
 
 def test_bed_layers_sleepers_and_gradation(smoke):
@@ -64,21 +44,6 @@ def test_resistance_positive_growing_and_fitted(smoke):
     for key in ("Q0_kN", "B", "Z", "C", "N", "r2_vs_measured", "rmse_vs_measured_kN", "n_ballast", "n_asphalt",
                 "n_subgrade", "wall_time_s"):
         assert key in summary
-
-
-def test_ballast_friction_is_set_on_the_cached_bed_and_raises_the_resistance(smoke):
-    common = ["resolution=smoke", f"results_dir={smoke['root']}", f"cache_dir={smoke['root'] / 'cache'}", "seed=3",
-              "max_displacement_mm=3"]
-    summaries, mean_q = {}, {}
-    for run, friction in (("rlo", 0.5), ("rhi", 1.0)):
-        _ok(run_yade("yade_scripts/resistance.py", *common, f"run_name={run}",
-                     f"calibration_overrides={{'ballast_friction': {friction}}}", timeout=900))
-        summaries[run] = json.loads((smoke["root"] / "resistance" / run / "summary.json").read_text())
-        s = pd.read_csv(smoke["root"] / "resistance" / run / "series.csv")
-        mean_q[run] = s["resistance_kN"][(s["displacement_mm"] > 0.5) & (s["displacement_mm"] <= 3.0)].mean()
-    assert all(v["settled_from_cache"] for v in summaries.values()), "a new test friction needs no new bed"
-    assert (summaries["rlo"]["ballast_friction"], summaries["rhi"]["ballast_friction"]) == (0.5, 1.0)
-    assert mean_q["rhi"] > 1.1 * mean_q["rlo"], f"friction 1.0 vs 0.5: {mean_q['rhi']:.2f} vs {mean_q['rlo']:.2f} kN"
 
 
 # Not strict: the outcome depends on the machine. The smoke curve is the stick-slip of a handful of crib
@@ -141,84 +106,6 @@ def test_track_bad_load_file_stops_before_simulation(tmp_path):
     assert not (tmp_path / "track").exists() and not (tmp_path / "cache").exists()
 
 
-def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke, tmp_path):
-    # "measured": the smoke resistance with the shoulder ballast's end-face friction on at K = 2.5,
-    # which the loop is not told; it tries the three resistance mechanisms from the baseline.
-    common = [f"cache_dir={smoke['root'] / 'cache'}", "seed=3", "max_displacement_mm=3"]
-    made = run_yade("yade_scripts/resistance.py", "resolution=smoke", f"results_dir={tmp_path / 'lab'}",
-                    "run_name=hidden", "shoulder_pressure_coefficient=2.5", *common, timeout=900)
-    _ok(made)
-    measured = tmp_path / "lab" / "resistance" / "hidden" / "series.csv"
-    # the fixture's run r has exactly the loop's baseline parameters: it stands as the loop's baseline
-    shutil.copytree(smoke["root"] / "resistance" / "r", tmp_path / "results" / "resistance" / "seed1")
-    out = subprocess.run([sys.executable, "-m", "calibration.loop", "--experiments", "resistance", "--resolution",
-                          "smoke", "--results", str(tmp_path / "results"), "--measured", f"resistance={measured}",
-                          "--jobs", "2", "--max-runs", "1", *[f"--set={c}" for c in common]],
-                         capture_output=True, text=True, cwd=ROOT, timeout=1800)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    record = json.loads((tmp_path / "results" / "loop" / "resistance.json").read_text())
-    assert {c["switch"] for c in record["candidates"]} == {"shoulder_pressure_coefficient", "rail_panel_load_kN",
-                                                           "sleeper_uplift_stiffness_kN_mm"}
-    assert record["switch"] == "shoulder_pressure_coefficient", record["candidates"]
-    assert record["parameters"]["shoulder_pressure_coefficient"] == pytest.approx(2.5, rel=0.1)
-    assert record["rmse_after"] <= 0.5 * record["rmse_before"]
-    # The end faces change nothing in the simulation, so the loop adds them to the baseline without a
-    # rerun; that must be exactly what the script gives when it runs with them on (the hidden run).
-    shoulder_runs = [c for c in record["candidates"] if c["switch"] == "shoulder_pressure_coefficient"][0]["runs"]
-    assert all(r["series"].startswith(os.path.join("loop", "derived")) for r in shoulder_runs[1:])
-    base_dir = tmp_path / "results" / "resistance" / "seed1"
-    base = pd.read_csv(base_dir / "series.csv")
-    hidden = pd.read_csv(measured)
-    n = min(len(base), len(hidden))
-    added = loop.shoulder_end_faces_added(2.5, str(base_dir), base["displacement_mm"].to_numpy()[:n])
-    assert np.allclose(base["displacement_mm"][:n], hidden["displacement_mm"][:n], atol=1e-9), "same push"
-    assert np.allclose(base["resistance_kN"].to_numpy()[:n] + added, hidden["resistance_kN"][:n], rtol=0, atol=1e-6)  # CSV: 9 digits
-    # what is left after the end faces is noise: no second stage
-    assert len(record["stages"]) == 1, record["stopped_because"]
-
-
-def test_rails_restraining_the_uplift_hold_the_sleeper_down_and_raise_the_resistance(smoke):
-    common = ["resolution=smoke", f"results_dir={smoke['root']}", f"cache_dir={smoke['root'] / 'cache'}", "seed=3",
-              "max_displacement_mm=3"]
-    _ok(run_yade("yade_scripts/resistance.py", *common, "run_name=ru", "sleeper_uplift_stiffness_kN_mm=300",
-                 timeout=900))
-    free = pd.read_csv(smoke["root"] / "resistance" / "r" / "series.csv")
-    held = pd.read_csv(smoke["root"] / "resistance" / "ru" / "series.csv")
-    summary = json.loads((smoke["root"] / "resistance" / "ru" / "summary.json").read_text())
-    assert summary["sleeper_uplift_stiffness_kN_mm"] == 300
-    late = lambda s: s[(s["displacement_mm"] > 1.0) & (s["displacement_mm"] <= 3.0)]  # noqa: E731
-    assert late(free)["sleeper_rise_mm"].mean() > 0.02, "a free pushed sleeper rides up on the dilating ballast"
-    assert late(held)["sleeper_rise_mm"].mean() < 0.25 * late(free)["sleeper_rise_mm"].mean()
-    # the spring's force is the stiffness times the rise (kN = kN/mm x mm), pressing the sleeper down, up to
-    # the weight of the panel the rails would lift (the summary's cap)
-    cap = summary["uplift_restraint_cap_kN"]
-    assert 5 <= cap <= 50
-    expected = np.clip(300 * held["sleeper_rise_mm"], -cap, cap)
-    assert np.allclose(held["uplift_restraint_kN"], expected, rtol=1e-6, atol=1e-6)
-    assert late(held)["uplift_restraint_kN"].mean() > 0
-    # Pressed down, the base mobilises more friction. On this smoke bed the gain is small (measured
-    # +15 %: its few large stones carry much of the sleeper on the crib, Q ~ 0.3 of the base friction
-    # of its weight); on the default bed it is the loop's largest (results/loop/resistance.json).
-    assert late(held)["resistance_kN"].mean() > late(free)["resistance_kN"].mean()
-
-
-def test_ballast_dashpots_switch_reforms_the_contacts_and_changes_the_response(smoke):
-    common = ["resolution=smoke", f"results_dir={smoke['root']}", f"cache_dir={smoke['root'] / 'cache'}", "seed=3"]
-    _ok(run_yade("yade_scripts/track.py", *common, "run_name=tv", "cycles=2", "ballast_viscous_damping=0.3",
-                 timeout=900))
-    base = json.loads((smoke["root"] / "track" / "t" / "summary.json").read_text())
-    damped = json.loads((smoke["root"] / "track" / "tv" / "summary.json").read_text())
-    v = damped["ballast_viscous_damping"]
-    assert base["ballast_viscous_damping"]["ballast_contacts"] == 0, "off in the baseline"
-    assert v["ballast_contacts"] > damped["n_ballast"], "every ballast contact re-formed (a few per clump)"
-    assert v["shear_forces_carried"] >= 0.99 * v["ballast_contacts"], "the settled bed keeps its shear forces"
-    assert damped["dt_s"] < base["dt_s"], "a dashpot lowers the stable timestep"
-    a = pd.read_csv(smoke["root"] / "track" / "t" / "series.csv")["sleeper_displacement_mm"].to_numpy()
-    b = pd.read_csv(smoke["root"] / "track" / "tv" / "series.csv")["sleeper_displacement_mm"].to_numpy()
-    n = min(len(a), len(b))
-    assert np.max(np.abs(a[:n] - b[:n])) > 0.05, "the dashpots change the sleeper's response (mm)"
-
-
 @pytest.mark.parametrize("script,arg,name", [
     ("yade_scripts/resistance.py", "shoulder_pressure_coefficient=9.0", "shoulder_pressure_coefficient"),
     ("yade_scripts/track.py", "ballast_viscous_damping=1.5", "ballast_viscous_damping"),
@@ -229,25 +116,3 @@ def test_switch_out_of_its_physical_range_stops_before_simulation(tmp_path, scri
     out = run_yade(script, "resolution=smoke", f"results_dir={tmp_path}", f"cache_dir={tmp_path / 'cache'}", arg)
     assert out.returncode == 2 and name in out.stderr, out.stderr[-2000:]
     assert not (tmp_path / "cache").exists() or not os.listdir(tmp_path / "cache"), "nothing was built"
-
-
-def _read_force_chains(path):
-    text = open(path).read().split("\n")
-    n_lines = int(next(ln for ln in text if ln.startswith("LINES")).split()[1])
-    k = text.index(next(ln for ln in text if ln.startswith("SCALARS normal_force_N"))) + 2
-    return n_lines, np.array([float(v) for v in text[k:k + n_lines]])
-
-
-def test_vtk_output_holds_particles_and_force_chains(smoke, tmp_path):
-    _ok(run_yade("yade_scripts/resistance.py", "resolution=smoke", f"results_dir={tmp_path}",
-                 f"cache_dir={smoke['root'] / 'cache'}", "seed=3", "run_name=v", "vtk=True",
-                 "max_displacement_mm=0.6", timeout=600))
-    folder = tmp_path / "resistance" / "v" / "vtk"
-    names = sorted(os.listdir(folder))
-    assert any(n.startswith("bed-spheres.") and n.endswith(".vtu") for n in names), names
-    chains = [n for n in names if n.startswith("forces-") and n.endswith(".vtk")]
-    assert chains, names
-    n_lines, normal = _read_force_chains(folder / chains[-1])
-    assert n_lines == len(normal) > 100, "one cell per contact of the smoke bed"
-    assert normal.max() > 0 and np.all(normal >= 0)
-    assert not any(n.startswith(".vtk-") for n in os.listdir(tmp_path / "resistance")), "the folder was moved in whole"

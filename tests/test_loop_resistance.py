@@ -1,0 +1,54 @@
+"""The closed loop on the resistance test: an end-face friction hidden in smoke "measured" data is found.
+
+The baseline is the push ``r`` of the session's smoke bed (conftest.py).
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from calibration import loop
+from conftest import ROOT, _ok, requires_yade, run_yade
+
+pytestmark = requires_yade
+
+
+def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke, tmp_path):
+    # "measured": the smoke resistance with the shoulder ballast's end-face friction on at K = 2.5,
+    # which the loop is not told; it tries the three resistance mechanisms from the baseline.
+    common = [f"cache_dir={smoke['root'] / 'cache'}", "seed=3", "max_displacement_mm=3"]
+    made = run_yade("yade_scripts/resistance.py", "resolution=smoke", f"results_dir={tmp_path / 'lab'}",
+                    "run_name=hidden", "shoulder_pressure_coefficient=2.5", *common, timeout=900)
+    _ok(made)
+    measured = tmp_path / "lab" / "resistance" / "hidden" / "series.csv"
+    # the fixture's run r has exactly the loop's baseline parameters: it stands as the loop's baseline
+    shutil.copytree(smoke["root"] / "resistance" / "r", tmp_path / "results" / "resistance" / "seed1")
+    out = subprocess.run([sys.executable, "-m", "calibration.loop", "--experiments", "resistance", "--resolution",
+                          "smoke", "--results", str(tmp_path / "results"), "--measured", f"resistance={measured}",
+                          "--jobs", "2", "--max-runs", "1", *[f"--set={c}" for c in common]],
+                         capture_output=True, text=True, cwd=ROOT, timeout=1800)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    record = json.loads((tmp_path / "results" / "loop" / "resistance.json").read_text())
+    assert {c["switch"] for c in record["candidates"]} == {"shoulder_pressure_coefficient", "rail_panel_load_kN",
+                                                           "sleeper_uplift_stiffness_kN_mm"}
+    assert record["switch"] == "shoulder_pressure_coefficient", record["candidates"]
+    assert record["parameters"]["shoulder_pressure_coefficient"] == pytest.approx(2.5, rel=0.1)
+    assert record["rmse_after"] <= 0.5 * record["rmse_before"]
+    # The end faces change nothing in the simulation, so the loop adds them to the baseline without a
+    # rerun; that must be exactly what the script gives when it runs with them on (the hidden run).
+    shoulder_runs = [c for c in record["candidates"] if c["switch"] == "shoulder_pressure_coefficient"][0]["runs"]
+    assert all(r["series"].startswith(os.path.join("loop", "derived")) for r in shoulder_runs[1:])
+    base_dir = tmp_path / "results" / "resistance" / "seed1"
+    base = pd.read_csv(base_dir / "series.csv")
+    hidden = pd.read_csv(measured)
+    n = min(len(base), len(hidden))
+    added = loop.shoulder_end_faces_added(2.5, str(base_dir), base["displacement_mm"].to_numpy()[:n])
+    assert np.allclose(base["displacement_mm"][:n], hidden["displacement_mm"][:n], atol=1e-9), "same push"
+    assert np.allclose(base["resistance_kN"].to_numpy()[:n] + added, hidden["resistance_kN"][:n], rtol=0, atol=1e-6)  # CSV: 9 digits
+    # what is left after the end faces is noise: no second stage
+    assert len(record["stages"]) == 1, record["stopped_because"]

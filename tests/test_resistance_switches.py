@@ -1,0 +1,78 @@
+"""The resistance test's switches on the shared smoke bed: test friction, the rails' uplift restraint, VTK output.
+
+Each test pushes the middle sleeper of the session's smoke bed (conftest.py) once
+more with one switch changed, and compares with the baseline push ``r``.
+"""
+import json
+import os
+
+import numpy as np
+import pandas as pd
+
+from conftest import ROOT, _ok, requires_yade, run_yade
+
+pytestmark = requires_yade
+
+
+def test_ballast_friction_is_set_on_the_cached_bed_and_raises_the_resistance(smoke):
+    # the baseline push r runs at the calibrated friction; one more push at the range's lower end
+    calibrated = json.loads(open(os.path.join(ROOT, "calibration", "bed", "parameters.json")).read())["ballast_friction"]
+    low = 0.4
+    assert calibrated - low >= 0.2, f"the calibrated friction {calibrated} is too close to the test's {low}"
+    _ok(run_yade("yade_scripts/resistance.py", *smoke["common"], f"results_dir={smoke['root']}", "run_name=rlo",
+                 "max_displacement_mm=3", f"calibration_overrides={{'ballast_friction': {low}}}", timeout=900))
+    summaries, mean_q = {}, {}
+    for run in ("r", "rlo"):
+        summaries[run] = json.loads((smoke["root"] / "resistance" / run / "summary.json").read_text())
+        s = pd.read_csv(smoke["root"] / "resistance" / run / "series.csv")
+        mean_q[run] = s["resistance_kN"][(s["displacement_mm"] > 0.5) & (s["displacement_mm"] <= 3.0)].mean()
+    assert all(v["settled_from_cache"] for v in summaries.values()), "a new test friction needs no new bed"
+    assert (summaries["r"]["ballast_friction"], summaries["rlo"]["ballast_friction"]) == (calibrated, low)
+    assert mean_q["r"] > 1.1 * mean_q["rlo"], f"friction {calibrated} vs {low}: {mean_q['r']:.2f} vs {mean_q['rlo']:.2f} kN"
+
+
+def test_rails_restraining_the_uplift_hold_the_sleeper_down_and_raise_the_resistance(smoke):
+    common = ["resolution=smoke", f"results_dir={smoke['root']}", f"cache_dir={smoke['root'] / 'cache'}", "seed=3",
+              "max_displacement_mm=3"]
+    _ok(run_yade("yade_scripts/resistance.py", *common, "run_name=ru", "sleeper_uplift_stiffness_kN_mm=300",
+                 timeout=900))
+    free = pd.read_csv(smoke["root"] / "resistance" / "r" / "series.csv")
+    held = pd.read_csv(smoke["root"] / "resistance" / "ru" / "series.csv")
+    summary = json.loads((smoke["root"] / "resistance" / "ru" / "summary.json").read_text())
+    assert summary["sleeper_uplift_stiffness_kN_mm"] == 300
+    late = lambda s: s[(s["displacement_mm"] > 1.0) & (s["displacement_mm"] <= 3.0)]  # noqa: E731
+    assert late(free)["sleeper_rise_mm"].mean() > 0.02, "a free pushed sleeper rides up on the dilating ballast"
+    assert late(held)["sleeper_rise_mm"].mean() < 0.25 * late(free)["sleeper_rise_mm"].mean()
+    # the spring's force is the stiffness times the rise (kN = kN/mm x mm), pressing the sleeper down, up to
+    # the weight of the panel the rails would lift (the summary's cap)
+    cap = summary["uplift_restraint_cap_kN"]
+    assert 5 <= cap <= 50
+    expected = np.clip(300 * held["sleeper_rise_mm"], -cap, cap)
+    assert np.allclose(held["uplift_restraint_kN"], expected, rtol=1e-6, atol=1e-6)
+    assert late(held)["uplift_restraint_kN"].mean() > 0
+    # Pressed down, the base mobilises more friction. On this smoke bed the gain is small (measured
+    # +15 %: its few large stones carry much of the sleeper on the crib, Q ~ 0.3 of the base friction
+    # of its weight); on the default bed it is the loop's largest (results/loop/resistance.json).
+    assert late(held)["resistance_kN"].mean() > late(free)["resistance_kN"].mean()
+
+
+def _read_force_chains(path):
+    text = open(path).read().split("\n")
+    n_lines = int(next(ln for ln in text if ln.startswith("LINES")).split()[1])
+    k = text.index(next(ln for ln in text if ln.startswith("SCALARS normal_force_N"))) + 2
+    return n_lines, np.array([float(v) for v in text[k:k + n_lines]])
+
+
+def test_vtk_output_holds_particles_and_force_chains(smoke, tmp_path):
+    _ok(run_yade("yade_scripts/resistance.py", "resolution=smoke", f"results_dir={tmp_path}",
+                 f"cache_dir={smoke['root'] / 'cache'}", "seed=3", "run_name=v", "vtk=True",
+                 "max_displacement_mm=0.6", timeout=600))
+    folder = tmp_path / "resistance" / "v" / "vtk"
+    names = sorted(os.listdir(folder))
+    assert any(n.startswith("bed-spheres.") and n.endswith(".vtu") for n in names), names
+    chains = [n for n in names if n.startswith("forces-") and n.endswith(".vtk")]
+    assert chains, names
+    n_lines, normal = _read_force_chains(folder / chains[-1])
+    assert n_lines == len(normal) > 100, "one cell per contact of the smoke bed"
+    assert normal.max() > 0 and np.all(normal >= 0)
+    assert not any(n.startswith(".vtk-") for n in os.listdir(tmp_path / "resistance")), "the folder was moved in whole"
