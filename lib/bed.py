@@ -30,11 +30,10 @@ damping coefficient 0.8).
 Preparation (see :func:`_settle`): the ballast is deposited without the
 sleepers by dropping clumps onto the pile, with little friction (as vibratory
 compaction does), and settles under gravity until the unbalanced-force ratio
-falls below ``DEPOSITION_LOOSER`` x ``settle_unbalanced`` (or motion has died out
-with the forces nearly balanced). The friction is restored, the crib profiled to
-its level, a pocket excavated per sleeper and the sleepers set in; the bed
-settles again under their weight, and once more after the cribs are refilled,
-each time to ``settle_unbalanced``. The settled state is cached with O.save, keyed by every parameter
+falls below ``settle_unbalanced`` (or motion has died out with the forces nearly
+balanced). The friction is restored, the crib profiled to its level, a pocket
+excavated per sleeper and the sleepers set in; the bed settles again under
+their weight. The settled state is cached with O.save, keyed by every parameter
 that shapes it, so repeated runs skip the settling. The absorbing bands are off
 while settling (a dashpot against absolute velocity only slows it) and
 :func:`set_absorbing` switches them on for the dynamic tests.
@@ -93,11 +92,6 @@ DROP_TRIES = 40  # drop positions tried per clump (the lowest landing wins): den
 # bulk density once the ballast has settled.
 BALLAST_SOLID_FRACTION_2D = 0.8
 DEPOSITION_FRICTION = 0.1  # ballast friction coefficient while it is deposited
-# The deposition ends once the unbalanced-force ratio is below this many times
-# ``settle_unbalanced``: the bed settles twice more to the full criterion after it
-# (sleepers seated, cribs refilled), and the last third of the deposition's steps
-# went into taking the ratio from 0.05 to 0.01 on a pile that had stopped compacting.
-DEPOSITION_LOOSER = 5.0
 # Ballast friction while the sleepers are seated and the bed settles. Fixed, so that the cached
 # bed does not depend on the calibrated test friction (``ballast_friction``), which is set on the
 # settled bed by every run (:func:`set_ballast_friction`).
@@ -181,7 +175,7 @@ def cache_key(p, bed_cal, asphalt_cal):
     bed = {k: v for k, v in bed_cal.items() if k not in TEST_TIME_KEYS and not k.startswith("_")}
     asphalt = {k: v for k, v in asphalt_cal.items() if not k.startswith("_")}
     blob = json.dumps({"p": {k: p[k] for k in keys}, "bed": bed, "asphalt": asphalt,
-                       "version": 15}, sort_keys=True, default=float)
+                       "version": 14}, sort_keys=True, default=float)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 
@@ -737,8 +731,7 @@ def _settle(p, info):
     """Settle under gravity to static equilibrium (unbalanced-force or kinetic-energy criterion).
 
     1. The ballast, deposited loose without the sleepers, settles on the asphalt
-       layer and subgrade (it compacts by about a fifth), to the looser
-       deposition criterion (``DEPOSITION_LOOSER``).
+       layer and subgrade (it compacts by about a fifth).
     2. The crib is profiled, a pocket excavated per sleeper and the sleepers set
        in (see :func:`_excavate_and_seat_sleepers`).
     3. The bed settles again under the sleepers' weight.
@@ -755,16 +748,17 @@ def _settle(p, info):
         mass = sum(b.state.mass for b in moving)
         return math.sqrt(2 * utils.kineticEnergy() / mass)
 
-    def settled(looser):
+    def settled():
         # Everything starts at rest, so a small velocity alone is no criterion: it
         # must come with near-balanced forces (a few rattlers may keep the ratio
         # above the strict tolerance long after the bed is still).
-        ratio, tolerance = utils.unbalancedForce(), looser * p["settle_unbalanced"]
-        return ratio < tolerance or (ratio < 10 * tolerance and rms_velocity() < p["settle_velocity_m_s"])
+        ratio = utils.unbalancedForce()
+        return ratio < p["settle_unbalanced"] or (ratio < 10 * p["settle_unbalanced"]
+                                                  and rms_velocity() < p["settle_velocity_m_s"])
 
-    def settle(stage, looser=1.0):
+    def settle(stage):
         O.run(500, True)
-        while not settled(looser):
+        while not settled():
             if O.iter - start > p["settle_max_steps"]:
                 raise RuntimeError(f"bed did not settle within {p['settle_max_steps']} steps (unbalanced force "
                                    f"{utils.unbalancedForce():.3g}, rms velocity {rms_velocity():.3g} m/s, stage: {stage}; "
@@ -772,7 +766,7 @@ def _settle(p, info):
             O.run(1000, True)
             ratio = utils.unbalancedForce()
             progress.update(f"{stage}: unbalanced force {ratio:.3g}, rms velocity {rms_velocity():.2g} m/s, "
-                            f"t {O.time:.3f} s", min(1.0, looser * p["settle_unbalanced"] / max(ratio, 1e-12)))
+                            f"t {O.time:.3f} s", min(1.0, p["settle_unbalanced"] / max(ratio, 1e-12)))
 
     # Deposit with little friction, as vibratory compaction does: the loose
     # ballast packs densely in a fraction of the time; the friction is restored
@@ -780,7 +774,7 @@ def _settle(p, info):
     ballast_mat = O.materials[info["materials"]["ballast"]]
     friction = ballast_mat.frictionAngle
     ballast_mat.frictionAngle = math.atan(DEPOSITION_FRICTION)
-    settle("ballast deposition", DEPOSITION_LOOSER)
+    settle("ballast deposition")
     ballast_mat.frictionAngle = friction
     _refresh_friction()
     info["deposition_steps"] = O.iter - start
