@@ -26,7 +26,9 @@ For each experiment that has a measured (or reference) curve:
    in the simulation (the shoulder ballast on the sleeper's end faces: the
    script adds its force to the push force of a prescribed motion) is added to
    the base run's curve instead of rerunning the model, exactly as the script
-   would; its derived series go to ``results/loop/derived/``.
+   would; its derived series go to ``results/loop/derived/``. Its steps
+   cost no run, so they go on to convergence (``FREE_STEPS``), whatever
+   ``--max-runs``.
 3. **Choice.** The candidate with the lowest BIC of its best rerun wins,
    provided it beats the baseline by the residual analysis' BIC margin;
    otherwise the loop reports ``none``. A parameter that ends on its physical
@@ -279,12 +281,16 @@ def _score(m, curve, mask):
     return err["rss"] / max(err["n"], 1)
 
 
+FREE_STEPS = 5  # Gauss-Newton steps of a candidate added to the base run without rerunning the model
+
+
 def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1, baseline_value=0.0, base_csv=None, out_dir=None):
     """Calibrate one switch on the model; returns its runs and the best one.
 
     A scan of ``switch.grid`` (or the probe alone), then Gauss-Newton steps
     from the best run so far, the sensitivity being the secant through the two
-    runs nearest it, up to ``max_runs`` runs after the scan. ``s0`` is the
+    runs nearest it, up to ``max_runs`` runs after the scan (``FREE_STEPS``
+    where the scan was added without reruns: those steps cost no run). ``s0`` is the
     baseline curve on the measured grid and ``mask`` its overlap with the
     measured curve; a run must cover 80 % of it. A run that fails (the model
     blew up, or a specimen never softened) is recorded and left out.
@@ -322,7 +328,10 @@ def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1, baseline_value=0.0
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
         for result in pool.map(evaluate, scan):
             record(result)
-    for _ in range(max_runs):
+    # Steps on a candidate added without reruns cost no model run: they go on until they converge.
+    derived = os.path.join("loop", "derived")
+    free = len(runs) > 1 and all(r["series"].startswith(derived) for r in runs[1:])
+    for _ in range(max(max_runs, FREE_STEPS) if free else max_runs):
         best = min(runs, key=lambda r: _score(m, r["curve"], mask))
         near = sorted(runs, key=lambda r: abs(r["u"] - best["u"]))[:2]
         if len(near) < 2:
