@@ -62,7 +62,7 @@ class StandIn(loop.Model):
         return os.path.join(folder, "series.csv")
 
 
-def _loop(tmp_path, monkeypatch, stages, noise_kN=0.0, **hidden):
+def _loop(tmp_path, monkeypatch, stages, noise_kN=0.0, max_runs=3, **hidden):
     y = np.linspace(0.0, 6.0, 61)
     q = _total(y, **hidden) + np.random.default_rng(5).normal(0.0, noise_kN, y.size) if noise_kN else _total(y, **hidden)
     tmp_path.mkdir(parents=True, exist_ok=True)
@@ -71,7 +71,7 @@ def _loop(tmp_path, monkeypatch, stages, noise_kN=0.0, **hidden):
     monkeypatch.setattr(loop, "Model", StandIn)
     StandIn.calls = []
     results = tmp_path / "results"
-    return loop.close_loop(loop.EXPERIMENTS["resistance"], str(results), "smoke", str(measured), max_runs=3, jobs=1,
+    return loop.close_loop(loop.EXPERIMENTS["resistance"], str(results), "smoke", str(measured), max_runs=max_runs, jobs=1,
                            out_dir=str(results / "loop"), max_stages=stages)
 
 
@@ -132,3 +132,17 @@ def test_a_run_that_cannot_take_the_end_faces_is_rerun(tmp_path):
                                                      "shoulder_mobilisation_mm": 1.0,
                                                      "shoulder_pressure_coefficient": 1.5}))
     assert loop.shoulder_end_faces_added(2.0, str(folder), np.array([0.0, 1.0])) is None, "end faces on already"
+
+
+def test_steps_that_cost_no_run_go_on_whatever_max_runs(tmp_path, monkeypatch):
+    # --max-runs 0: each rerun candidate gets its scan only, but the end faces, added to the base run,
+    # still step from their probe (K = 1) to the hidden K
+    record = _loop(tmp_path, monkeypatch, stages=1, max_runs=0, k=3.0)
+    assert record["switch"] == "shoulder_pressure_coefficient"
+    assert record["parameters"]["shoulder_pressure_coefficient"] == pytest.approx(3.0, rel=1e-6)
+    runs = {c["switch"]: len(c["runs"]) - 1 for c in record["candidates"]}  # less the baseline
+    assert runs["rail_panel_load_kN"] == 1, "the probe alone"
+    assert runs["sleeper_uplift_stiffness_kN_mm"] == len(loop.SWITCHES["sleeper_uplift_stiffness_kN_mm"].grid)
+    assert 1 < runs["shoulder_pressure_coefficient"] <= 1 + loop.FREE_STEPS
+    assert len(StandIn.calls) == 1 + runs["rail_panel_load_kN"] + runs["sleeper_uplift_stiffness_kN_mm"], \
+        "model runs: the baseline and the rerun candidates' scans"
