@@ -87,13 +87,16 @@ def smoke(tmp_path_factory):
     return {"root": root, "bed": bed, "common": [*SMOKE_BED_ARGS, f"cache_dir={root / 'cache'}"]}
 
 
-# Modules that start first, in this order. Under pytest-xdist each worker takes the next module
-# when it is free, so the longest go first and the smoke bed's builder leads: while it settles
-# the bed, the other worker runs modules that do not need it. The rest keep their file order.
-FIRST_MODULES = ("test_bed_track.py", "test_loop.py", "test_specimen.py", "test_absorbing.py",
-                 "test_loop_resistance.py", "test_resistance_switches.py", "test_track_switches.py")
+# The order in which the workers take the modules. Under pytest-xdist each worker takes the next
+# module when it is free, so the smoke bed's builder leads, the longest modules that do not need
+# the bed come next (the other worker runs them while the bed settles), then every other module
+# in file order, and the modules that wait for the bed last.
+FIRST_MODULES = ("test_bed_track.py", "test_loop.py", "test_slurm.py", "test_specimen.py", "test_sweep.py",
+                 "test_absorbing.py")
+LAST_MODULES = ("test_loop_resistance.py", "test_resistance_switches.py", "test_track_switches.py")
 
 
 def pytest_collection_modifyitems(config, items):
-    rank = {name: i for i, name in enumerate(FIRST_MODULES)}
-    items.sort(key=lambda item: rank.get(os.path.basename(str(item.fspath)), len(FIRST_MODULES)))
+    order = {name: i for i, name in enumerate(FIRST_MODULES)}
+    order.update({name: 1000 + i for i, name in enumerate(LAST_MODULES)})
+    items.sort(key=lambda item: order.get(os.path.basename(str(item.fspath)), len(FIRST_MODULES)))
