@@ -69,22 +69,41 @@ SMOKE_BED_ARGS = ("resolution=smoke", "seed=3")
 
 @pytest.fixture(scope="session")
 def smoke(tmp_path_factory):
-    """The smoke bed (seed 3), built and settled once per session, with its two baseline runs.
+    """The smoke bed (seed 3), built and settled once per session: ``bed/b`` under ``root``.
 
-    Runs (under ``root``): ``bed/b``; ``resistance/r``, the middle sleeper pushed
-    to 3 mm; ``track/t``, two Eq. 2 load cycles. Both load the bed from the
-    cache ``root/cache``, as repeated runs of the study do. Tests add their own
-    runs beside them under names of their own.
+    Its cache is ``root/cache``; the runs on it load the bed from there, as repeated
+    runs of the study do. Tests add their runs under ``root`` with names of their own.
     """
     def build(root):
-        common = [*SMOKE_BED_ARGS, f"results_dir={root}", f"cache_dir={root / 'cache'}"]
-        _ok(run_yade("yade_scripts/bed.py", *common, "run_name=b", timeout=1200))
-        _ok(run_yade("yade_scripts/resistance.py", *common, "run_name=r", "max_displacement_mm=3", timeout=900))
-        _ok(run_yade("yade_scripts/track.py", *common, "run_name=t", "cycles=2", timeout=900))
+        _ok(run_yade("yade_scripts/bed.py", *SMOKE_BED_ARGS, f"results_dir={root}", f"cache_dir={root / 'cache'}",
+                     "run_name=b", timeout=1200))
 
     root = build_once(shared_dir(tmp_path_factory) / "smoke_bed", build)
     bed = json.loads((root / "bed" / "b" / "bed.json").read_text())
     return {"root": root, "bed": bed, "common": [*SMOKE_BED_ARGS, f"cache_dir={root / 'cache'}"]}
+
+
+def _baseline_run(tmp_path_factory, smoke, name, script, *args):
+    """A baseline run on the smoke bed, made once per session (its own lock, so that two baselines can
+    run on two workers at once)."""
+    def build(_):
+        _ok(run_yade(script, *smoke["common"], f"results_dir={smoke['root']}", f"run_name={name}", *args,
+                     timeout=900))
+
+    build_once(shared_dir(tmp_path_factory) / f"smoke_{name}", build)
+    return smoke
+
+
+@pytest.fixture(scope="session")
+def smoke_push(tmp_path_factory, smoke):
+    """``smoke`` with its baseline resistance push ``resistance/r``: the middle sleeper to 3 mm."""
+    return _baseline_run(tmp_path_factory, smoke, "r", "yade_scripts/resistance.py", "max_displacement_mm=3")
+
+
+@pytest.fixture(scope="session")
+def smoke_track(tmp_path_factory, smoke):
+    """``smoke`` with its baseline track run ``track/t``: two Eq. 2 load cycles."""
+    return _baseline_run(tmp_path_factory, smoke, "t", "yade_scripts/track.py", "cycles=2")
 
 
 # The order in which the workers take the modules. Under pytest-xdist each worker takes the next
@@ -93,7 +112,9 @@ def smoke(tmp_path_factory):
 # in file order, and the modules that wait for the bed last.
 FIRST_MODULES = ("test_bed_track.py", "test_loop.py", "test_slurm.py", "test_specimen.py", "test_sweep.py",
                  "test_absorbing.py")
-LAST_MODULES = ("test_loop_resistance.py", "test_resistance_switches.py", "test_track_switches.py")
+# test_track_switches first: the worker that takes it makes the baseline track run while the
+# other makes the baseline push.
+LAST_MODULES = ("test_track_switches.py", "test_loop_resistance.py", "test_resistance_switches.py")
 
 
 def pytest_collection_modifyitems(config, items):

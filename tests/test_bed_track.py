@@ -33,9 +33,9 @@ def test_bed_layers_sleepers_and_gradation(smoke):
     assert bed["max_overlap_over_radius"] < 0.05
 
 
-def test_resistance_positive_growing_and_fitted(smoke):
-    series = pd.read_csv(smoke["root"] / "resistance" / "r" / "series.csv")
-    summary = json.loads((smoke["root"] / "resistance" / "r" / "summary.json").read_text())
+def test_resistance_positive_growing_and_fitted(smoke_push):
+    series = pd.read_csv(smoke_push["root"] / "resistance" / "r" / "series.csv")
+    summary = json.loads((smoke_push["root"] / "resistance" / "r" / "summary.json").read_text())
     assert summary["settled_from_cache"] is True, "the resistance run reuses the settled bed"
     y, q = series["displacement_mm"].to_numpy(), series["resistance_kN"].to_numpy()
     assert y[-1] >= 3.0
@@ -51,15 +51,15 @@ def test_resistance_positive_growing_and_fitted(smoke):
 # machine and 0.79 on another (2026-12-16, same build and seed). Issue 3 keeps this target open.
 @pytest.mark.xfail(strict=False, reason="issue 3 target not met on every machine: the smoke resistance curve is "
                    "stick-slip of a few crib contacts; Eq. 1 fits it with R2 0.1-0.8 depending on the machine")
-def test_resistance_eq1_fits_own_curve(smoke):
-    series = pd.read_csv(smoke["root"] / "resistance" / "r" / "series.csv")
+def test_resistance_eq1_fits_own_curve(smoke_push):
+    series = pd.read_csv(smoke_push["root"] / "resistance" / "r" / "series.csv")
     y, q = series["displacement_mm"].to_numpy(), series["resistance_kN"].to_numpy()
     fit = eq1.fit_resistance(y[y > 0], q[y > 0])
     assert fit["r2"] > 0.5, f"Eq. 1 describes the model's own curve (R2 {fit['r2']:.3f})"
 
 
-def test_track_sleeper_follows_load_and_base_pressure_balances(smoke):
-    folder = smoke["root"] / "track" / "t"
+def test_track_sleeper_follows_load_and_base_pressure_balances(smoke_track):
+    folder = smoke_track["root"] / "track" / "t"
     series = pd.read_csv(folder / "series.csv")
     t = series["time_s"].to_numpy()
     d = series["sleeper_displacement_mm"].to_numpy()
@@ -79,8 +79,8 @@ def test_track_sleeper_follows_load_and_base_pressure_balances(smoke):
     assert (series["ballast_stress_MPa"] > 0).mean() > 0.95, "the ballast under the sleeper stays in compression"
 
 
-def test_track_sleeper_comes_back_between_cycles(smoke):
-    series = pd.read_csv(smoke["root"] / "track" / "t" / "series.csv")
+def test_track_sleeper_comes_back_between_cycles(smoke_track):
+    series = pd.read_csv(smoke_track["root"] / "track" / "t" / "series.csv")
     t, d = series["time_s"].to_numpy(), series["sleeper_displacement_mm"].to_numpy()
     # in the second cycle (after bedding-in) the sleeper rebounds visibly as the load goes back to zero:
     # at least a quarter of that cycle's deflection (the rest is the ballast's permanent settlement)
@@ -90,8 +90,8 @@ def test_track_sleeper_comes_back_between_cycles(smoke):
     assert deflection > 0 and recovery > 0.25 * deflection, f"recovered {recovery:.2f} of {deflection:.2f} mm"
 
 
-def test_track_velocity_amplitude_falls_with_depth(smoke):
-    summary = json.loads((smoke["root"] / "track" / "t" / "summary.json").read_text())
+def test_track_velocity_amplitude_falls_with_depth(smoke_track):
+    summary = json.loads((smoke_track["root"] / "track" / "t" / "summary.json").read_text())
     peaks = [summary["layers"][k]["peak_velocity_m_s"] for k in ("sleeper", "ballast", "asphalt", "subgrade")]
     assert all(a > b for a, b in zip(peaks, peaks[1:])), f"peak |v| sleeper -> subgrade: {peaks}"
 

@@ -18,18 +18,18 @@ from conftest import ROOT, _ok, requires_yade, run_yade
 pytestmark = requires_yade
 
 
-def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke, tmp_path):
+def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke_push, tmp_path):
     # "measured": the smoke resistance with the shoulder ballast's end-face friction on at K = 2.5,
     # which the loop is not told; it tries the three resistance mechanisms from the baseline.
     # --max-runs 0: the rerun candidates get their scan only (the rail load its probe, the uplift
     # restraint its 3-value grid), while the end faces, added without reruns, step to convergence.
-    common = [f"cache_dir={smoke['root'] / 'cache'}", "seed=3", "max_displacement_mm=3"]
+    common = [f"cache_dir={smoke_push['root'] / 'cache'}", "seed=3", "max_displacement_mm=3"]
     made = run_yade("yade_scripts/resistance.py", "resolution=smoke", f"results_dir={tmp_path / 'lab'}",
                     "run_name=hidden", "shoulder_pressure_coefficient=2.5", *common, timeout=900)
     _ok(made)
     measured = tmp_path / "lab" / "resistance" / "hidden" / "series.csv"
     # the fixture's run r has exactly the loop's baseline parameters: it stands as the loop's baseline
-    shutil.copytree(smoke["root"] / "resistance" / "r", tmp_path / "results" / "resistance" / "seed1")
+    shutil.copytree(smoke_push["root"] / "resistance" / "r", tmp_path / "results" / "resistance" / "seed1")
     out = subprocess.run([sys.executable, "-m", "calibration.loop", "--experiments", "resistance", "--resolution",
                           "smoke", "--results", str(tmp_path / "results"), "--measured", f"resistance={measured}",
                           "--jobs", "2", "--max-runs", "0", *[f"--set={c}" for c in common]],
