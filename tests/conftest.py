@@ -96,8 +96,8 @@ def _baseline_run(tmp_path_factory, smoke, name, script, *args):
 
 @pytest.fixture(scope="session")
 def smoke_push(tmp_path_factory, smoke):
-    """``smoke`` with its baseline resistance push ``resistance/r``: the middle sleeper to 2 mm."""
-    return _baseline_run(tmp_path_factory, smoke, "r", "yade_scripts/resistance.py", "max_displacement_mm=2")
+    """``smoke`` with its baseline resistance push ``resistance/r``: the middle sleeper to 3 mm."""
+    return _baseline_run(tmp_path_factory, smoke, "r", "yade_scripts/resistance.py", "max_displacement_mm=3")
 
 
 @pytest.fixture(scope="session")

@@ -38,7 +38,7 @@ def test_resistance_positive_growing_and_fitted(smoke_push):
     summary = json.loads((smoke_push["root"] / "resistance" / "r" / "summary.json").read_text())
     assert summary["settled_from_cache"] is True, "the resistance run reuses the settled bed"
     y, q = series["displacement_mm"].to_numpy(), series["resistance_kN"].to_numpy()
-    assert y[-1] >= 2.0
+    assert y[-1] >= 3.0
     early, later = q[(y > 0.05) & (y < 0.3)].mean(), q[(y > 0.8) & (y < 1.5)].mean()
     assert early > 0 and later > early, f"Q grows at first ({early:.2f} -> {later:.2f} kN)"
     for key in ("Q0_kN", "B", "Z", "C", "N", "r2_vs_measured", "rmse_vs_measured_kN", "n_ballast", "n_asphalt",

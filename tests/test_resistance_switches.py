@@ -20,13 +20,13 @@ def test_ballast_friction_is_set_on_the_cached_bed_and_raises_the_resistance(smo
     low = 0.4
     assert calibrated - low >= 0.2, f"the calibrated friction {calibrated} is too close to the test's {low}"
     _ok(run_yade("yade_scripts/resistance.py", *smoke_push["common"], f"results_dir={smoke_push['root']}",
-                 "run_name=rlo", "max_displacement_mm=2", f"calibration_overrides={{'ballast_friction': {low}}}",
+                 "run_name=rlo", "max_displacement_mm=3", f"calibration_overrides={{'ballast_friction': {low}}}",
                  timeout=900))
     summaries, mean_q = {}, {}
     for run in ("r", "rlo"):
         summaries[run] = json.loads((smoke_push["root"] / "resistance" / run / "summary.json").read_text())
         s = pd.read_csv(smoke_push["root"] / "resistance" / run / "series.csv")
-        mean_q[run] = s["resistance_kN"][(s["displacement_mm"] > 0.5) & (s["displacement_mm"] <= 2.0)].mean()
+        mean_q[run] = s["resistance_kN"][(s["displacement_mm"] > 0.5) & (s["displacement_mm"] <= 3.0)].mean()
     assert all(v["settled_from_cache"] for v in summaries.values()), "a new test friction needs no new bed"
     assert (summaries["r"]["ballast_friction"], summaries["rlo"]["ballast_friction"]) == (calibrated, low)
     assert mean_q["r"] > 1.1 * mean_q["rlo"], f"friction {calibrated} vs {low}: {mean_q['r']:.2f} vs {mean_q['rlo']:.2f} kN"
@@ -34,14 +34,14 @@ def test_ballast_friction_is_set_on_the_cached_bed_and_raises_the_resistance(smo
 
 def test_rails_restraining_the_uplift_hold_the_sleeper_down(smoke_push):
     common = ["resolution=smoke", f"results_dir={smoke_push['root']}", f"cache_dir={smoke_push['root'] / 'cache'}", "seed=3",
-              "max_displacement_mm=2"]
+              "max_displacement_mm=3"]
     _ok(run_yade("yade_scripts/resistance.py", *common, "run_name=ru", "sleeper_uplift_stiffness_kN_mm=300",
                  timeout=900))
     free = pd.read_csv(smoke_push["root"] / "resistance" / "r" / "series.csv")
     held = pd.read_csv(smoke_push["root"] / "resistance" / "ru" / "series.csv")
     summary = json.loads((smoke_push["root"] / "resistance" / "ru" / "summary.json").read_text())
     assert summary["sleeper_uplift_stiffness_kN_mm"] == 300
-    late = lambda s: s[(s["displacement_mm"] > 1.0) & (s["displacement_mm"] <= 2.0)]  # noqa: E731
+    late = lambda s: s[(s["displacement_mm"] > 1.0) & (s["displacement_mm"] <= 3.0)]  # noqa: E731
     assert late(free)["sleeper_rise_mm"].mean() > 0.02, "a free pushed sleeper rides up on the dilating ballast"
     assert late(held)["sleeper_rise_mm"].mean() < 0.25 * late(free)["sleeper_rise_mm"].mean()
     # the spring's force is the stiffness times the rise (kN = kN/mm x mm), pressing the sleeper down, up to
