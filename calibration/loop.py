@@ -282,6 +282,10 @@ def _score(m, curve, mask):
 
 
 FREE_STEPS = 5  # Gauss-Newton steps of a candidate added to the base run without rerunning the model
+# A residual whose RMSE is below this fraction of the measured curve's range is rounding (the CSVs
+# keep 9 digits), not an effect: the stages stop there. Seen: 5.8e-9 kN left by an exact end-face
+# fit was diagnosed as "drift" and ran a stage for nothing.
+PRECISION_FLOOR = 1e-6
 
 
 def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1, baseline_value=0.0, base_csv=None, out_dir=None):
@@ -416,7 +420,7 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
     stage's chosen run (its switch kept on), re-diagnoses what is left and tries
     the switches not yet chosen. It stops after ``max_stages``, when no candidate
     beats the stage's base, when no switch is left, or when what is left is
-    noise (diagnosed effect ``none``).
+    noise (diagnosed effect ``none``) or rounding (``PRECISION_FLOOR``).
     """
     if not exp.switches:
         raise SystemExit(f"loop: experiment {exp.name!r} has no model switch to try")
@@ -428,12 +432,17 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
     before = _error(m, s0, mask)
     scale = float(np.std(m)) or 1.0
     none_bic = residual.bic(before["rss"], before["n"], 0, scale)
+    span = float(np.ptp(m[mask])) if mask.any() else 0.0
     base = {"csv": base_csv, "curve": s0, "bic": none_bic, "k": 0, "scale": scale}
     remaining, stages, on = list(exp.switches), [], []
     stop = "no switch left"
     while remaining:
         if len(stages) >= max(1, max_stages):
             stop = f"--stages {max_stages} reached"
+            break
+        if stages and _error(m, base["curve"], mask)["rmse"] <= PRECISION_FLOOR * span:
+            # nothing is left but rounding: its "structure" is the CSV's last digit, not an effect
+            stop = "the residual left is at the measured curve's precision"
             break
         diagnosis = _diagnose(model, exp, base["csv"])
         if stages and diagnosis["effect"] == "none":  # what the last stage left is noise

@@ -146,3 +146,11 @@ def test_steps_that_cost_no_run_go_on_whatever_max_runs(tmp_path, monkeypatch):
     assert 1 < runs["shoulder_pressure_coefficient"] <= 1 + loop.FREE_STEPS
     assert len(StandIn.calls) == 1 + runs["rail_panel_load_kN"] + runs["sleeper_uplift_stiffness_kN_mm"], \
         "model runs: the baseline and the rerun candidates' scans"
+
+
+def test_a_residual_at_the_data_precision_ends_the_stages(tmp_path, monkeypatch):
+    # the end faces alone, hidden exactly: once they are found, what is left is the CSVs' rounding
+    record = _loop(tmp_path, monkeypatch, stages=2, k=3.0)
+    assert record["switches"] == ["shoulder_pressure_coefficient"]
+    assert record["rmse_after"] < 1e-6 * np.ptp(_total(np.linspace(0.0, 6.0, 61), k=3.0))
+    assert len(record["stages"]) == 1 and "precision" in record["stopped_because"]
