@@ -683,6 +683,12 @@ def _clean(value):
     return value
 
 
+# A residual whose RMSE is below this fraction of the measured curve's range is rounding (the CSVs
+# keep 9 digits), not an effect: it is diagnosed ``none``. Seen: 5.8e-9 kN left by an exact end-face
+# fit was read as "drift", and the loop ran a stage for nothing.
+PRECISION_FLOOR = 1e-6
+
+
 def diagnose(x_measured, y_measured, x_simulated, y_simulated, experiment=None):
     """Diagnose the residual of a measured curve against a simulated one.
 
@@ -703,8 +709,10 @@ def diagnose(x_measured, y_measured, x_simulated, y_simulated, experiment=None):
         bic, delta_bic_vs_none, rmse), ``diagnostics`` (of r = m - s) and
         ``diagnostics_after`` (of the corrected residual), ``n_points`` (overlap),
         ``n_measured``, ``n_simulated``, ``x_range`` (overlap, x units),
-        ``selection`` (rule, BIC margin and ``ambiguous_with``: effects that
-        fit about as well as the chosen one) and, with ``experiment``, ``mechanism``.
+        ``selection`` (rule, BIC margin, ``ambiguous_with``: effects that
+        fit about as well as the chosen one, and ``at_precision``: the residual's RMSE is
+        below ``PRECISION_FLOOR`` x the measured range, so it is ``none`` whatever its
+        shape) and, with ``experiment``, ``mechanism``.
     """
     if experiment is not None and experiment not in MECHANISMS:
         raise AnalysisInputError(f"unknown experiment {experiment!r}; known: {', '.join(MECHANISMS)}")
@@ -743,6 +751,10 @@ def diagnose(x_measured, y_measured, x_simulated, y_simulated, experiment=None):
         c["delta_bic_vs_none"] = candidates["none"]["bic"] - c["bic"]
 
     chosen = select(candidates)
+    # a residual at the data's precision has no effect in it, whatever the BIC says of its last digits
+    at_precision = candidates["none"]["rmse"] <= PRECISION_FLOOR * float(np.ptp(m))
+    if at_precision:
+        chosen = "none"
     corrected = predictions[chosen]
     after = m - corrected
     lag1, dw = serial_correlation(after)
@@ -767,7 +779,9 @@ def diagnose(x_measured, y_measured, x_simulated, y_simulated, experiment=None):
             "rule": "by increasing k, a group's best effect replaces the current choice "
                     "(start: none) only if it lowers BIC by more than bic_margin",
             "bic_margin": BIC_MARGIN,
-            "ambiguous_with": rivals(candidates, chosen),
+            "ambiguous_with": [] if at_precision else rivals(candidates, chosen),
+            "at_precision": bool(at_precision),
+            "precision_floor": PRECISION_FLOOR,
             "warnings": warnings,
         },
         "candidates": candidates,
@@ -799,6 +813,9 @@ def summary(result):
     out["durbin_watson_after"] = result["diagnostics_after"]["durbin_watson"]
     for i, text in enumerate(result["selection"]["warnings"]):
         out[f"warning {i + 1}"] = text
+    if result["selection"]["at_precision"]:
+        out["at_precision"] = (f"the residual (RMSE {result['rmse_before']:.3g}) is below "
+                               f"{result['selection']['precision_floor']:g} of the measured range: rounding, no effect")
     if result["selection"]["ambiguous_with"]:
         out["ambiguous_with"] = result["selection"]["ambiguous_with"]
     if "mechanism" in result:

@@ -282,10 +282,8 @@ def _score(m, curve, mask):
 
 
 FREE_STEPS = 5  # Gauss-Newton steps of a candidate added to the base run without rerunning the model
-# A residual whose RMSE is below this fraction of the measured curve's range is rounding (the CSVs
-# keep 9 digits), not an effect: the stages stop there. Seen: 5.8e-9 kN left by an exact end-face
-# fit was diagnosed as "drift" and ran a stage for nothing.
-PRECISION_FLOOR = 1e-6
+# The stages stop when the residual left is at the measured curve's precision (rounding, not an effect).
+PRECISION_FLOOR = residual.PRECISION_FLOOR
 
 
 def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1, baseline_value=0.0, base_csv=None, out_dir=None):

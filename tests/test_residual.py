@@ -181,6 +181,19 @@ def test_noise_alone_gives_none(shape, seed):
     assert result["selection"]["warnings"] == []
 
 
+@pytest.mark.parametrize("size_kN, effect", [(1e-9, "none"), (1e-3, "drift")])
+def test_a_residual_at_the_data_precision_is_no_effect(size_kN, effect):
+    # a noiseless drift of size_kN per mm: at 1e-9 kN (CSV rounding, below 1e-6 of the curve's range)
+    # it is no effect, though the BIC finds the same drift 1e6 times larger
+    xm = np.linspace(0.05, 6.0, 120)
+    xs = np.linspace(0.0, 6.5, 651)
+    ym = resistance_kN(xm) + size_kN * xm
+    result = residual.diagnose(xm, ym, xs, resistance_kN(xs), experiment="resistance")
+    assert result["effect"] == effect
+    assert result["selection"]["at_precision"] is (effect == "none")
+    assert result["rmse_before"] < residual.PRECISION_FLOOR * np.ptp(ym) or effect == "drift"
+
+
 def test_structure_outside_catalogue_is_flagged():
     # the paper's measured resistance fit against its simulated one: the difference
     # 5.96 - 4.54 y + 2.75 y^0.75 kN is no single catalogue effect
