@@ -13,7 +13,7 @@ ENGINE ?= local
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-pytest-xdist
 RESULTS := results
 
-.PHONY: help deps test study specimen resistance thickness speed loop report bed beds resistance-rate calibrate-specimen calibrate-resistance bench lab-curve loads clean
+.PHONY: help deps test study specimen resistance thickness speed loop report bed beds resistance-rate calibrate-specimen calibrate-resistance bench lab-curve loads smoke-bed-fixture clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -33,6 +33,7 @@ help:
 	@echo "make bench               speed figures (printed, and written to results/bench.json)"
 	@echo "make lab-curve           rebuild the reference curves from the paper's published fits"
 	@echo "make loads               regenerate the synthesized 80/120/160 km/h load files"
+	@echo "make smoke-bed-fixture   settle the tests' smoke bed again (after a change to the bed builder) into tests/fixtures/smoke_bed"
 	@echo "make deps                install Debian's yade and python packages if missing (needs root)"
 
 # Installs only what is missing; on a machine that has everything it is a no-op.
@@ -123,6 +124,19 @@ bed: deps
 beds: deps
 	$(PY) -m lib.sweep yade_scripts/beds.table yade_scripts/bed.py --experiment bed \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
+
+# The settled smoke bed that the tests load instead of settling it (~8 min) in every session. Its cache
+# key holds the bed builder's source (lib/bed.py builder_fingerprint), so after a change to the builder
+# the tests settle a bed themselves and fail test_the_committed_smoke_bed_is_the_one_this_code_settles
+# until this is run and its files committed. The arguments are tests/conftest.py's SMOKE_BED_ARGS.
+SMOKE_BED_FIXTURE := tests/fixtures/smoke_bed
+smoke-bed-fixture: deps
+	rm -rf $(SMOKE_BED_FIXTURE).new && mkdir -p $(SMOKE_BED_FIXTURE).new
+	$(YADE) yade_scripts/bed.py resolution=smoke seed=3 cache_dir=$(CURDIR)/$(SMOKE_BED_FIXTURE).new \
+	    results_dir=$(CURDIR)/$(SMOKE_BED_FIXTURE).new/results run_name=b
+	rm -rf $(SMOKE_BED_FIXTURE).new/results $(SMOKE_BED_FIXTURE)/bed-smoke-*
+	mkdir -p $(SMOKE_BED_FIXTURE) && mv $(SMOKE_BED_FIXTURE).new/bed-smoke-* $(SMOKE_BED_FIXTURE)/ && rmdir $(SMOKE_BED_FIXTURE).new
+	@ls -l $(SMOKE_BED_FIXTURE)
 
 calibrate-specimen: deps
 	$(PY) -m calibration.specimen.calibrate

@@ -34,7 +34,8 @@ falls below ``settle_unbalanced`` (or motion has died out with the forces nearly
 balanced). The friction is restored, the crib profiled to its level, a pocket
 excavated per sleeper and the sleepers set in; the bed settles again under
 their weight. The settled state is cached with O.save, keyed by every parameter
-that shapes it, so repeated runs skip the settling. The absorbing bands are off
+that shapes it and by the builder's source (:func:`builder_fingerprint`), so
+repeated runs skip the settling. The absorbing bands are off
 while settling (a dashpot against absolute velocity only slows it) and
 :func:`set_absorbing` switches them on for the dynamic tests.
 
@@ -169,13 +170,27 @@ def check_calibration(bed_cal):
                f"must lie in [{lo}, {hi}], got {bed_cal['ballast_friction']}")
 
 
+def builder_fingerprint():
+    """Hash of the source that builds and settles a bed (this module and the ones it builds with) and of
+    YADE's version: a bed cached by other code, or by another YADE, is not reused.
+
+    It replaces a hand-kept version number, which a change to the builder could forget to bump; the
+    committed smoke bed of the tests (tests/fixtures/smoke_bed) is checked against it.
+    """
+    digest = hashlib.sha1(results.yade_version().encode())
+    for module in (None, bonds, gradation, packing, shapes):
+        with open(__file__ if module is None else module.__file__, "rb") as stream:
+            digest.update(stream.read())
+    return digest.hexdigest()[:16]
+
+
 def cache_key(p, bed_cal, asphalt_cal):
-    """Hash of everything that shapes the settled bed."""
-    keys = ("resolution", "asphalt_thickness_m", "seed", "settle_unbalanced", "settle_velocity_m_s")
+    """Hash of everything that shapes the settled bed: parameters, calibrations, the builder's source."""
+    keys = ("resolution", "asphalt_thickness_m", "seed", "settle_unbalanced", "settle_velocity_m_s", "dt_safety")
     bed = {k: v for k, v in bed_cal.items() if k not in TEST_TIME_KEYS and not k.startswith("_")}
     asphalt = {k: v for k, v in asphalt_cal.items() if not k.startswith("_")}
     blob = json.dumps({"p": {k: p[k] for k in keys}, "bed": bed, "asphalt": asphalt,
-                       "version": 14}, sort_keys=True, default=float)
+                       "builder": builder_fingerprint()}, sort_keys=True, default=float)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 

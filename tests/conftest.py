@@ -2,6 +2,7 @@
 import fcntl
 import json
 import os
+import pathlib
 import shutil
 import subprocess
 import sys
@@ -64,17 +65,25 @@ def _ok(out):
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
 
 
-SMOKE_BED_ARGS = ("resolution=smoke", "seed=3")
+SMOKE_BED_ARGS = ("resolution=smoke", "seed=3")  # the same as `make smoke-bed-fixture`
+# The smoke bed settled by `make smoke-bed-fixture` (README there): settling it takes ~8 min of one core.
+SMOKE_BED_FIXTURE = pathlib.Path(ROOT) / "tests" / "fixtures" / "smoke_bed"
 
 
 @pytest.fixture(scope="session")
 def smoke(tmp_path_factory):
-    """The smoke bed (seed 3), built and settled once per session: ``bed/b`` under ``root``.
+    """The smoke bed (seed 3), loaded from tests/fixtures/smoke_bed (or settled, if that is stale) and
+    described once per session: ``bed/b`` under ``root``.
 
     Its cache is ``root/cache``; the runs on it load the bed from there, as repeated
     runs of the study do. Tests add their runs under ``root`` with names of their own.
     """
     def build(root):
+        # the committed settled bed goes into the cache, where bed.py finds it by its key; if the key
+        # has changed (other parameters or builder source), bed.py settles a bed itself
+        (root / "cache").mkdir(exist_ok=True)
+        for saved in SMOKE_BED_FIXTURE.glob("bed-smoke-*"):
+            shutil.copy(saved, root / "cache")
         _ok(run_yade("yade_scripts/bed.py", *SMOKE_BED_ARGS, f"results_dir={root}", f"cache_dir={root / 'cache'}",
                      "run_name=b", timeout=1200))
 
@@ -106,18 +115,14 @@ def smoke_track(tmp_path_factory, smoke):
     return _baseline_run(tmp_path_factory, smoke, "t", "yade_scripts/track.py", "cycles=2")
 
 
-# The order in which the workers take the modules. Under pytest-xdist each worker takes the next
-# module when it is free, so the smoke bed's builder leads, the longest modules that do not need
-# the bed come next (the other worker runs them while the bed settles), then every other module
-# in file order, and the modules that wait for the bed last.
-FIRST_MODULES = ("test_bed_track.py", "test_loop.py", "test_slurm.py", "test_specimen.py", "test_sweep.py",
-                 "test_absorbing.py")
-# test_track_switches first: the worker that takes it makes the baseline track run while the
-# other makes the baseline push.
-LAST_MODULES = ("test_track_switches.py", "test_loop_resistance.py", "test_resistance_switches.py")
+# The order in which the workers take the modules, longest first (pytest-xdist's loadscope gives each
+# worker the next module when it is nearly done with its own). The smoke bed's module leads: it loads
+# the committed bed and makes the baseline push and track runs that the switch modules compare with,
+# while the other worker runs the specimen loop, which needs no bed.
+FIRST_MODULES = ("test_bed_track.py", "test_loop.py", "test_loop_resistance.py", "test_resistance_switches.py",
+                 "test_slurm.py", "test_specimen.py", "test_track_switches.py", "test_sweep.py", "test_absorbing.py")
 
 
 def pytest_collection_modifyitems(config, items):
     order = {name: i for i, name in enumerate(FIRST_MODULES)}
-    order.update({name: 1000 + i for i, name in enumerate(LAST_MODULES)})
     items.sort(key=lambda item: order.get(os.path.basename(str(item.fspath)), len(FIRST_MODULES)))

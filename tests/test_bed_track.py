@@ -33,6 +33,16 @@ def test_bed_layers_sleepers_and_gradation(smoke):
     assert bed["max_overlap_over_radius"] < 0.05
 
 
+def test_the_committed_smoke_bed_is_the_one_this_code_settles(smoke):
+    # tests/fixtures/smoke_bed is found in the cache by its key, which holds the parameters, the calibrations,
+    # YADE's version and the bed builder's source: a bed settled by other code is not loaded, and the session
+    # settles one itself (so the other tests still test this code, only slower)
+    assert smoke["bed"]["from_cache"], (
+        "tests/fixtures/smoke_bed is not the bed this code settles (parameters, calibrations or the builder's "
+        "source changed), so this session settled the smoke bed itself: run `make smoke-bed-fixture` and "
+        "commit tests/fixtures/smoke_bed")
+
+
 def test_resistance_positive_growing_and_fitted(smoke_push):
     series = pd.read_csv(smoke_push["root"] / "resistance" / "r" / "series.csv")
     summary = json.loads((smoke_push["root"] / "resistance" / "r" / "summary.json").read_text())

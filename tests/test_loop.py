@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from calibration import loop
-from conftest import ROOT, requires_yade, run_yade
+from conftest import ROOT, _ok, requires_yade, run_yade
 from lib import bed_ranges, shoulder
 
 GAMMA = 1750 * 9.81
@@ -80,13 +80,13 @@ def test_loop_finds_an_undeclared_rate_effect_in_the_specimen(tmp_path):
     # 1/s: a third of the steps, and the inertial number (2-3e-4 at smoke) stays below 1e-3.
     made = run_yade("yade_scripts/specimen.py", "resolution=smoke", f"results_dir={tmp_path / 'lab'}",
                     "run_name=hidden", "bond_viscosity=500.0", "strain_rate=3.0", timeout=600)
-    assert made.returncode == 0, made.stdout[-2000:] + made.stderr[-2000:]
+    _ok(made)
     measured = tmp_path / "lab" / "specimen" / "hidden" / "series.csv"
     out = subprocess.run([sys.executable, "-m", "calibration.loop", "--experiments", "specimen", "--resolution",
                           "smoke", "--results", str(tmp_path / "results"), "--measured", f"specimen={measured}",
                           "--jobs", "2", "--max-runs", "2", "--set=strain_rate=3.0"],
                          capture_output=True, text=True, cwd=ROOT, timeout=1500)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    _ok(out)
     record = json.loads((tmp_path / "results" / "loop" / "specimen.json").read_text())
     summary = json.loads((tmp_path / "results" / "loop" / "summary.json").read_text())
     assert summary["specimen"]["switch"] == record["switch"]

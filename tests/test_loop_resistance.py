@@ -34,7 +34,7 @@ def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke_push, t
                           "smoke", "--results", str(tmp_path / "results"), "--measured", f"resistance={measured}",
                           "--jobs", "2", "--max-runs", "0", *[f"--set={c}" for c in common]],
                          capture_output=True, text=True, cwd=ROOT, timeout=1800)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    _ok(out)
     record = json.loads((tmp_path / "results" / "loop" / "resistance.json").read_text())
     assert {c["switch"] for c in record["candidates"]} == {"shoulder_pressure_coefficient", "rail_panel_load_kN",
                                                            "sleeper_uplift_stiffness_kN_mm"}

@@ -33,9 +33,8 @@ def test_ballast_friction_is_set_on_the_cached_bed_and_raises_the_resistance(smo
 
 
 def test_rails_restraining_the_uplift_hold_the_sleeper_down(smoke_push):
-    common = ["resolution=smoke", f"results_dir={smoke_push['root']}", f"cache_dir={smoke_push['root'] / 'cache'}", "seed=3",
-              "max_displacement_mm=3"]
-    _ok(run_yade("yade_scripts/resistance.py", *common, "run_name=ru", "sleeper_uplift_stiffness_kN_mm=300",
+    _ok(run_yade("yade_scripts/resistance.py", *smoke_push["common"], f"results_dir={smoke_push['root']}",
+                 "max_displacement_mm=3", "run_name=ru", "sleeper_uplift_stiffness_kN_mm=300",
                  timeout=900))
     free = pd.read_csv(smoke_push["root"] / "resistance" / "r" / "series.csv")
     held = pd.read_csv(smoke_push["root"] / "resistance" / "ru" / "series.csv")
@@ -65,8 +64,7 @@ def _read_force_chains(path):
 
 
 def test_vtk_output_holds_particles_and_force_chains(smoke, tmp_path):
-    _ok(run_yade("yade_scripts/resistance.py", "resolution=smoke", f"results_dir={tmp_path}",
-                 f"cache_dir={smoke['root'] / 'cache'}", "seed=3", "run_name=v", "vtk=True",
+    _ok(run_yade("yade_scripts/resistance.py", *smoke["common"], f"results_dir={tmp_path}", "run_name=v", "vtk=True",
                  "max_displacement_mm=0.6", timeout=600))
     folder = tmp_path / "resistance" / "v" / "vtk"
     names = sorted(os.listdir(folder))

@@ -10,8 +10,7 @@ pytestmark = requires_yade
 
 
 def test_ballast_dashpots_switch_reforms_the_contacts_and_changes_the_response(smoke_track):
-    common = ["resolution=smoke", f"results_dir={smoke_track['root']}", f"cache_dir={smoke_track['root'] / 'cache'}", "seed=3"]
-    _ok(run_yade("yade_scripts/track.py", *common, "run_name=tv", "cycles=1", "ballast_viscous_damping=0.3",
+    _ok(run_yade("yade_scripts/track.py", *smoke_track["common"], f"results_dir={smoke_track['root']}", "run_name=tv", "cycles=1", "ballast_viscous_damping=0.3",
                  timeout=900))
     base = json.loads((smoke_track["root"] / "track" / "t" / "summary.json").read_text())
     damped = json.loads((smoke_track["root"] / "track" / "tv" / "summary.json").read_text())
