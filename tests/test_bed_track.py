@@ -1,8 +1,9 @@
 """Smoke runs of the ballast bed, the longitudinal resistance test and the track load (under yade).
 
-The smoke bed is built and settled once per session (the ``smoke`` fixture of
-conftest.py, shared by every worker); the resistance and track runs load it
-from its cache, as repeated runs of the study do. The bounds are physical or
+The smoke bed is the committed settled bed of tests/fixtures/smoke_bed, described
+once per session (the ``smoke`` fixture of conftest.py, shared by every worker; a
+stale fixture is not loaded and the session settles the bed itself); the resistance
+and track runs load it from its cache, as repeated runs of the study do. The bounds are physical or
 geometric tolerances, stated where they are used.
 """
 import json
