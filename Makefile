@@ -47,8 +47,8 @@ deps:
 	fi
 
 # The suite runs on JOBS workers (pytest-xdist), one test module per worker at a time, so that a
-# module's shared runs stay in one process; the smoke bed is settled once for every worker
-# (tests/conftest.py). --durations prints where the time went.
+# module's shared runs stay in one process; the committed smoke bed (tests/fixtures/smoke_bed) is
+# loaded once for every worker (tests/conftest.py). --durations prints where the time went.
 test: deps
 	$(PY) -m pytest -q -n $(JOBS) --dist loadscope --durations=15 tests
 
@@ -127,15 +127,18 @@ beds: deps
 
 # The settled smoke bed that the tests load instead of settling it (~8 min) in every session. Its cache
 # key holds the bed builder's source (lib/bed.py builder_fingerprint), so after a change to the builder
-# the tests settle a bed themselves and fail test_the_committed_smoke_bed_is_the_one_this_code_settles
-# until this is run and its files committed. The arguments are tests/conftest.py's SMOKE_BED_ARGS.
+# the tests settle a bed themselves and fail test_the_committed_smoke_bed_carries_this_codes_cache_key
+# until this is run and its files committed. The arguments are tests/conftest.py's SMOKE_BED_ARGS;
+# the run's params.json (parameters, versions, host, date) is kept as provenance.json beside the bed.
 SMOKE_BED_FIXTURE := tests/fixtures/smoke_bed
 smoke-bed-fixture: deps
 	rm -rf $(SMOKE_BED_FIXTURE).new && mkdir -p $(SMOKE_BED_FIXTURE).new
-	$(YADE) yade_scripts/bed.py resolution=smoke seed=3 cache_dir=$(CURDIR)/$(SMOKE_BED_FIXTURE).new \
+	env -u YADE_BATCH $(YADE) yade_scripts/bed.py resolution=smoke seed=3 cache_dir=$(CURDIR)/$(SMOKE_BED_FIXTURE).new \
 	    results_dir=$(CURDIR)/$(SMOKE_BED_FIXTURE).new/results run_name=b
-	rm -rf $(SMOKE_BED_FIXTURE).new/results $(SMOKE_BED_FIXTURE)/bed-smoke-*
-	mkdir -p $(SMOKE_BED_FIXTURE) && mv $(SMOKE_BED_FIXTURE).new/bed-smoke-* $(SMOKE_BED_FIXTURE)/ && rmdir $(SMOKE_BED_FIXTURE).new
+	mv $(SMOKE_BED_FIXTURE).new/results/bed/b/params.json $(SMOKE_BED_FIXTURE).new/provenance.json
+	mv $(SMOKE_BED_FIXTURE).new/results/bed/b/bed.json $(SMOKE_BED_FIXTURE).new/bed.json
+	rm -rf $(SMOKE_BED_FIXTURE).new/results $(SMOKE_BED_FIXTURE)/bed-smoke-* $(SMOKE_BED_FIXTURE)/provenance.json $(SMOKE_BED_FIXTURE)/bed.json
+	mkdir -p $(SMOKE_BED_FIXTURE) && mv $(SMOKE_BED_FIXTURE).new/* $(SMOKE_BED_FIXTURE)/ && rmdir $(SMOKE_BED_FIXTURE).new
 	@ls -l $(SMOKE_BED_FIXTURE)
 
 calibrate-specimen: deps

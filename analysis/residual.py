@@ -683,10 +683,31 @@ def _clean(value):
     return value
 
 
-# A residual whose RMSE is below this fraction of the measured curve's range is rounding (the CSVs
-# keep 9 digits), not an effect: it is diagnosed ``none``. Seen: 5.8e-9 kN left by an exact end-face
-# fit was read as "drift", and the loop ran a stage for nothing.
+# A residual whose RMSE is below this fraction of the measured curve's size (the larger of its range and
+# its largest magnitude, since the CSVs' 9 significant digits round in proportion to the values) is
+# rounding, not an effect: it is diagnosed ``none``. Seen: 5.8e-9 kN left by an exact end-face fit was
+# read as "drift", and the loop ran a stage for nothing.
 PRECISION_FLOOR = 1e-6
+
+
+def at_precision(rmse, y_measured):
+    """Whether a residual of ``rmse`` (y units) is at the measured curve's precision (rounding).
+
+    Parameters
+    ----------
+    rmse : float
+        Root-mean-square residual, in the units of ``y_measured``.
+    y_measured : array_like
+        The measured values it is a residual of (finite).
+
+    Returns
+    -------
+    bool
+        ``rmse <= PRECISION_FLOOR * max(range, max |y|)``; for an all-zero curve, only a zero residual.
+    """
+    y = np.asarray(y_measured, float)
+    size = max(float(np.ptp(y)), float(np.max(np.abs(y)))) if y.size else 0.0
+    return bool(rmse <= PRECISION_FLOOR * size)
 
 
 def diagnose(x_measured, y_measured, x_simulated, y_simulated, experiment=None):
@@ -711,11 +732,15 @@ def diagnose(x_measured, y_measured, x_simulated, y_simulated, experiment=None):
         ``n_measured``, ``n_simulated``, ``x_range`` (overlap, x units),
         ``selection`` (rule, BIC margin, ``ambiguous_with``: effects that
         fit about as well as the chosen one, and ``at_precision``: the residual's RMSE is
-        below ``PRECISION_FLOOR`` x the measured range, so it is ``none`` whatever its
-        shape) and, with ``experiment``, ``mechanism``.
+        below ``PRECISION_FLOOR`` x the measured curve's size (:func:`at_precision`), so it
+        is ``none`` whatever its shape) and, with ``experiment``, ``mechanism``.
     """
     if experiment is not None and experiment not in MECHANISMS:
         raise AnalysisInputError(f"unknown experiment {experiment!r}; known: {', '.join(MECHANISMS)}")
+    for label, values in (("x_measured", x_measured), ("y_measured", y_measured), ("x_simulated", x_simulated),
+                          ("y_simulated", y_simulated)):
+        if not np.all(np.isfinite(np.asarray(values, float))):
+            raise AnalysisInputError(f"{label} holds NaN or infinite values")
     curve = SimulatedCurve(x_simulated, y_simulated)
     x, m = overlap(x_measured, y_measured, curve)
     n = len(x)
@@ -752,14 +777,14 @@ def diagnose(x_measured, y_measured, x_simulated, y_simulated, experiment=None):
 
     chosen = select(candidates)
     # a residual at the data's precision has no effect in it, whatever the BIC says of its last digits
-    at_precision = candidates["none"]["rmse"] <= PRECISION_FLOOR * float(np.ptp(m))
-    if at_precision:
+    rounding = at_precision(candidates["none"]["rmse"], m)
+    if rounding:
         chosen = "none"
     corrected = predictions[chosen]
     after = m - corrected
     lag1, dw = serial_correlation(after)
     warnings = []
-    if np.isfinite(dw) and dw < DW_WARNING:
+    if np.isfinite(dw) and dw < DW_WARNING and not rounding:  # the rounding's serial correlation means nothing
         warnings.append(f"the corrected residual is still serially correlated (Durbin-Watson "
                         f"{dw:.2f} < {DW_WARNING:g}): an effect outside the catalogue, or "
                         f"correlated noise that makes BIC gains look larger")
@@ -779,8 +804,8 @@ def diagnose(x_measured, y_measured, x_simulated, y_simulated, experiment=None):
             "rule": "by increasing k, a group's best effect replaces the current choice "
                     "(start: none) only if it lowers BIC by more than bic_margin",
             "bic_margin": BIC_MARGIN,
-            "ambiguous_with": [] if at_precision else rivals(candidates, chosen),
-            "at_precision": bool(at_precision),
+            "ambiguous_with": [] if rounding else rivals(candidates, chosen),
+            "at_precision": rounding,
             "precision_floor": PRECISION_FLOOR,
             "warnings": warnings,
         },
@@ -815,7 +840,7 @@ def summary(result):
         out[f"warning {i + 1}"] = text
     if result["selection"]["at_precision"]:
         out["at_precision"] = (f"the residual (RMSE {result['rmse_before']:.3g}) is below "
-                               f"{result['selection']['precision_floor']:g} of the measured range: rounding, no effect")
+                               f"{result['selection']['precision_floor']:g} of the measured curve's size: rounding, no effect")
     if result["selection"]["ambiguous_with"]:
         out["ambiguous_with"] = result["selection"]["ambiguous_with"]
     if "mechanism" in result:

@@ -282,8 +282,6 @@ def _score(m, curve, mask):
 
 
 FREE_STEPS = 5  # Gauss-Newton steps of a candidate added to the base run without rerunning the model
-# The stages stop when the residual left is at the measured curve's precision (rounding, not an effect).
-PRECISION_FLOOR = residual.PRECISION_FLOOR
 
 
 def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1, baseline_value=0.0, base_csv=None, out_dir=None):
@@ -418,7 +416,7 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
     stage's chosen run (its switch kept on), re-diagnoses what is left and tries
     the switches not yet chosen. It stops after ``max_stages``, when no candidate
     beats the stage's base, when no switch is left, or when what is left is
-    noise (diagnosed effect ``none``) or rounding (``PRECISION_FLOOR``).
+    noise (diagnosed effect ``none``) or rounding (``analysis.residual.at_precision``).
     """
     if not exp.switches:
         raise SystemExit(f"loop: experiment {exp.name!r} has no model switch to try")
@@ -430,7 +428,6 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
     before = _error(m, s0, mask)
     scale = float(np.std(m)) or 1.0
     none_bic = residual.bic(before["rss"], before["n"], 0, scale)
-    span = float(np.ptp(m[mask])) if mask.any() else 0.0
     base = {"csv": base_csv, "curve": s0, "bic": none_bic, "k": 0, "scale": scale}
     remaining, stages, on = list(exp.switches), [], []
     stop = "no switch left"
@@ -438,7 +435,7 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
         if len(stages) >= max(1, max_stages):
             stop = f"--stages {max_stages} reached"
             break
-        if stages and _error(m, base["curve"], mask)["rmse"] <= PRECISION_FLOOR * span:
+        if stages and residual.at_precision(_error(m, base["curve"], mask)["rmse"], m[mask]):
             # nothing is left but rounding: its "structure" is the CSV's last digit, not an effect
             stop = "the residual left is at the measured curve's precision"
             break

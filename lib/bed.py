@@ -47,8 +47,11 @@ import hashlib
 import json
 import math
 import os
+import platform
+import sys
 
 import numpy as np
+import yade.config
 from yade import O, utils
 from yade.wrapper import (
     Bo1_Box_Aabb,
@@ -171,16 +174,20 @@ def check_calibration(bed_cal):
 
 
 def builder_fingerprint():
-    """Hash of the source that builds and settles a bed (this module and the ones it builds with) and of
-    YADE's version: a bed cached by other code, or by another YADE, is not reused.
+    """Hash of what builds and settles a bed, so that a bed cached by other code is not reused.
 
-    It replaces a hand-kept version number, which a change to the builder could forget to bump; the
-    committed smoke bed of the tests (tests/fixtures/smoke_bed) is checked against it.
+    It holds the source of this module and of the modules it builds with (line endings normalised, so
+    a checkout with CRLF gives the same hash), YADE's version and floating-point precision, numpy's
+    version (its random streams may change between versions) and the machine's architecture (YADE's
+    archives are binary). It replaces a hand-kept version number, which a change to the builder could
+    forget to bump; the tests' committed smoke bed (tests/fixtures/smoke_bed) is found by it. It is
+    deliberately coarse: any edit of these files, comments included, makes a new key.
     """
-    digest = hashlib.sha1(results.yade_version().encode())
+    digest = hashlib.sha1(" ".join([results.yade_version(), str(yade.config.highPrecisionName),
+                                    np.__version__, platform.machine()]).encode())
     for module in (None, bonds, gradation, packing, shapes):
         with open(__file__ if module is None else module.__file__, "rb") as stream:
-            digest.update(stream.read())
+            digest.update(stream.read().replace(b"\r\n", b"\n"))
     return digest.hexdigest()[:16]
 
 
@@ -255,12 +262,18 @@ def build(p, bed_cal, asphalt_cal, rng, cache_dir):
     cached = os.path.join(cache_dir, f"bed-{p['resolution']}-{key}.yade.gz")
     meta_path = cached + ".json"
     if os.path.exists(cached) and os.path.exists(meta_path):
-        O.load(cached)
-        with open(meta_path) as stream:
-            info = json.load(stream)
-        info["from_cache"] = True  # the saved scene carries its engines
-        set_ballast_friction(info, bed_cal["ballast_friction"], p["settle_unbalanced"])
-        return info
+        try:
+            O.load(cached)
+            with open(meta_path) as stream:
+                info = json.load(stream)
+        except Exception as exc:  # an archive this YADE cannot read is a cache miss, not a failed run
+            print(f"bed: cannot load the cached bed {cached} ({type(exc).__name__}: {exc}); settling a new one",
+                  file=sys.stderr, flush=True)
+            O.reset()
+        else:
+            info["from_cache"] = True  # the saved scene carries its engines
+            set_ballast_friction(info, bed_cal["ballast_friction"], p["settle_unbalanced"])
+            return info
     info = _build_fresh(p, bed_cal, asphalt_cal, rng)
     _settle(p, info)
     tmp = cached + f".tmp-{os.getpid()}.yade.gz"

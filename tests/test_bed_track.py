@@ -8,13 +8,14 @@ geometric tolerances, stated where they are used.
 """
 import json
 import os
+import shutil
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from analysis import resistance as eq1
-from conftest import requires_yade, run_yade
+from conftest import SMOKE_BED_ARGS, requires_yade, run_yade
 
 pytestmark = requires_yade
 
@@ -34,14 +35,33 @@ def test_bed_layers_sleepers_and_gradation(smoke):
     assert bed["max_overlap_over_radius"] < 0.05
 
 
-def test_the_committed_smoke_bed_is_the_one_this_code_settles(smoke):
+def test_the_committed_smoke_bed_carries_this_codes_cache_key(smoke):
     # tests/fixtures/smoke_bed is found in the cache by its key, which holds the parameters, the calibrations,
-    # YADE's version and the bed builder's source: a bed settled by other code is not loaded, and the session
-    # settles one itself (so the other tests still test this code, only slower)
+    # YADE's version and the bed builder's source: a bed cached under another key is not loaded, and the
+    # session settles one itself (so the other tests still test this code, only slower)
     assert smoke["bed"]["from_cache"], (
-        "tests/fixtures/smoke_bed is not the bed this code settles (parameters, calibrations or the builder's "
-        "source changed), so this session settled the smoke bed itself: run `make smoke-bed-fixture` and "
-        "commit tests/fixtures/smoke_bed")
+        "tests/fixtures/smoke_bed does not carry this code's cache key (parameters, calibrations, YADE or the "
+        "builder's source changed), so this session settled the smoke bed itself: run `make smoke-bed-fixture` "
+        "and commit tests/fixtures/smoke_bed")
+
+
+def test_an_unreadable_cached_bed_is_settled_anew_and_a_bed_that_does_not_settle_stops(smoke, tmp_path):
+    # The session's smoke beds, cut short: one carries this code's key, so bed.py finds it, cannot read it
+    # and builds a fresh bed (the builder's own path, which the committed bed otherwise skips), which
+    # cannot settle in 2000 steps.
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    for saved in (smoke["root"] / "cache").glob("bed-smoke-*.yade.gz"):
+        (cache / saved.name).write_bytes(saved.read_bytes()[:3000])
+        shutil.copy(f"{saved}.json", cache)
+    before = {f.name: f.read_bytes() for f in cache.iterdir()}
+    out = run_yade("yade_scripts/bed.py", *SMOKE_BED_ARGS, f"cache_dir={cache}", f"results_dir={tmp_path}",
+                   "run_name=stuck", "settle_max_steps=2000", timeout=300)
+    assert out.returncode == 3, out.stdout[-2000:] + out.stderr[-2000:]
+    assert "cannot load the cached bed" in out.stderr, out.stderr[-2000:]
+    assert "did not settle within 2000 steps" in out.stderr and "stage: ballast deposition" in out.stderr
+    assert {f.name: f.read_bytes() for f in cache.iterdir()} == before, "nothing is written to the cache"
+    assert not (tmp_path / "bed").exists(), "no results folder"
 
 
 def test_resistance_positive_growing_and_fitted(smoke_push):

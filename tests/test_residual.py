@@ -181,17 +181,37 @@ def test_noise_alone_gives_none(shape, seed):
     assert result["selection"]["warnings"] == []
 
 
-@pytest.mark.parametrize("size_kN, effect", [(1e-9, "none"), (1e-3, "drift")])
+@pytest.mark.parametrize("size_kN, effect", [(1e-9, "none"), (1e-4, "drift")])
 def test_a_residual_at_the_data_precision_is_no_effect(size_kN, effect):
-    # a noiseless drift of size_kN per mm: at 1e-9 kN (CSV rounding, below 1e-6 of the curve's range)
-    # it is no effect, though the BIC finds the same drift 1e6 times larger
+    # a noiseless drift of size_kN per mm on a curve of 5-29 kN: at 1e-9 kN (CSV rounding, an RMSE below
+    # 1e-6 of the curve's size) it is no effect and no warning, though the BIC finds the same drift
+    # 1e5 times larger (RMSE 3.5e-4 kN, above the floor of 2.9e-5 kN)
     xm = np.linspace(0.05, 6.0, 120)
     xs = np.linspace(0.0, 6.5, 651)
     ym = resistance_kN(xm) + size_kN * xm
     result = residual.diagnose(xm, ym, xs, resistance_kN(xs), experiment="resistance")
     assert result["effect"] == effect
     assert result["selection"]["at_precision"] is (effect == "none")
-    assert result["rmse_before"] < residual.PRECISION_FLOOR * np.ptp(ym) or effect == "drift"
+    if effect == "none":
+        assert result["selection"]["warnings"] == [] and result["selection"]["ambiguous_with"] == []
+    else:
+        assert result["parameters"]["a"] == pytest.approx(size_kN, rel=1e-3)
+
+
+def test_at_precision_scales_with_the_curve():
+    # the floor follows the larger of the range and the magnitude (9-digit CSVs round in proportion)
+    assert residual.at_precision(0.9e-6, [0.0, 1.0])
+    assert not residual.at_precision(1.1e-6, [0.0, 1.0])
+    assert residual.at_precision(0.9e-2, [1e4, 1e4 + 1.0]), "offset curve: its magnitude sets the floor"
+    assert not residual.at_precision(1e-12, [0.0, 0.0]) and residual.at_precision(0.0, [0.0, 0.0])
+
+
+def test_non_finite_input_is_named():
+    xm = np.linspace(0.05, 6.0, 120)
+    ym = resistance_kN(xm)
+    ym[7] = np.nan
+    with pytest.raises(residual.AnalysisInputError, match="y_measured"):
+        residual.diagnose(xm, ym, xm, resistance_kN(xm))
 
 
 def test_structure_outside_catalogue_is_flagged():
