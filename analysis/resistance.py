@@ -292,7 +292,8 @@ def rate_equivalence(y_fast, q_fast, y_slow, q_slow, window_mm=0.5, y_range=(0.5
         that fall at different displacements count), level_difference ((mean fast
         - mean slow) / mean slow: the curves' levels, blind to where the events
         fall), max_relative_difference (largest |fast - slow| over the mean slow),
-        y_range_mm, window_mm, n_points.
+        y_range_mm (asked), compared_range_mm (where both curves have values: a
+        shorter push ends it earlier), window_mm, n_points.
     """
     if window_mm <= 0 or y_range[1] <= y_range[0]:
         raise AnalysisInputError("window_mm must be > 0 and y_range increasing")
@@ -308,7 +309,11 @@ def rate_equivalence(y_fast, q_fast, y_slow, q_slow, window_mm=0.5, y_range=(0.5
             "relative_difference": float(diff.mean() / abs(mean_slow)),
             "level_difference": (mean_fast - mean_slow) / abs(mean_slow),
             "max_relative_difference": float(diff.max() / abs(mean_slow)),
-            "y_range_mm": list(y_range), "window_mm": window_mm, "n_points": int(ok.sum())}
+            "y_range_mm": list(y_range),
+            # the windows at the ends reach past the shorter curve: the data compared end with it
+            "compared_range_mm": [float(max(at[ok].min(), np.min(y_fast), np.min(y_slow))),
+                                  float(min(at[ok].max(), np.max(y_fast), np.max(y_slow)))],
+            "window_mm": window_mm, "n_points": int(ok.sum())}
 
 
 def register_cli(subparsers):

@@ -179,5 +179,9 @@ def test_rate_equivalence_sees_a_3_percent_shift_through_stick_slip_noise():
     moved = base + 0.8 * np.sin(2 * np.pi * (y - 0.35) / 0.7)
     apart = rs.rate_equivalence(y, moved, y, events, window_mm=0.1)
     assert apart["relative_difference"] > 0.1 and abs(apart["level_difference"]) < 0.01
+    # a shorter slow push: only where both have values, and the result says so
+    short = rs.rate_equivalence(y, same, y[y <= 4.0], slow[y <= 4.0])
+    assert short["y_range_mm"] == [0.5, 6.0] and short["compared_range_mm"] == [0.5, 4.0]
+    assert short["n_points"] < close["n_points"]
     with pytest.raises(AnalysisInputError):
         rs.rate_equivalence(y, same, y[y < 0.3], slow[y < 0.3])
