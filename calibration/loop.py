@@ -159,7 +159,7 @@ SWITCHES = {
     # (heavier rail, an extra panel share).
     "rail_panel_load_kN": Switch("rail_panel_load_kN", "rail panel dead load on the sleepers",
                                  (0.0, 3.0), 0.9, "kN", signatures=("scale", "offset")),
-    # Resistance: lib/bed.restrain_sleeper_uplift; lib/bed_ranges: 0 (free to rise, the baseline) to 300 kN/mm (fastened to two
+    # Resistance: lib/bed_switches.restrain_sleeper_uplift; lib/bed_ranges: 0 (free to rise, the baseline) to 300 kN/mm (fastened to two
     # 60 kg/m rails bending between the neighbouring sleepers: ~270 kN/mm). The response saturates once the
     # spring is stiffer than the ballast under the sleeper, so a log-spaced scan comes first.
     "sleeper_uplift_stiffness_kN_mm": Switch("sleeper_uplift_stiffness_kN_mm",

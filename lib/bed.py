@@ -58,21 +58,16 @@ from yade.wrapper import (
     Bo1_Sphere_Aabb,
     CohFrictMat,
     ForceResetter,
-    FrictViscoMat,
     GlobalStiffnessTimeStepper,
     InsertionSortCollider,
     LinearDragEngine,
-    Ip2_FrictMat_FrictViscoMat_FrictViscoPhys,
-    Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys,
-    Law2_ScGeom_FrictViscoPhys_CundallStrackVisco,
     NewtonIntegrator,
-    PyRunner,
     Sphere,
 )
 
 from lib import bonds, gradation, packing, results, runner, shapes
 from lib import params as lp
-from lib.bed_ranges import BALLAST_FRICTION_BOUNDS, uplift_restraint_kN
+from lib.bed_ranges import BALLAST_FRICTION_BOUNDS
 
 SLEEPER_SPACING_M = 0.67
 BURIED_DEPTH_M = 0.185
@@ -180,8 +175,10 @@ def builder_fingerprint():
     a checkout with CRLF gives the same hash), YADE's version and floating-point precision, numpy's
     version (its random streams may change between versions) and the machine's architecture (YADE's
     archives are binary). It replaces a hand-kept version number, which a change to the builder could
-    forget to bump; the tests' committed smoke bed (tests/fixtures/smoke_bed) is found by it. It is
-    deliberately coarse: any edit of these files, comments included, makes a new key.
+    forget to bump; the tests' committed smoke bed (tests/fixtures/smoke_bed) and the study's shipped
+    beds (calibration/bed/settled) are found by it. It is deliberately coarse: any edit of these files,
+    comments included, makes a new key. The mechanisms that runs switch on a settled bed live in
+    lib/bed_switches.py, outside it, so that changing them does not make the beds stale.
     """
     digest = hashlib.sha1(" ".join([results.yade_version(), str(yade.config.highPrecisionName),
                                     np.__version__, platform.machine()]).encode())
@@ -498,79 +495,6 @@ def integrator():
     return next(e for e in O.engines if getattr(e, "label", "") == "newton")
 
 
-def set_ballast_viscous_damping(info, damping_ratio):
-    """Give every ballast contact a viscous normal dashpot at ``damping_ratio`` of critical.
-
-    YADE's bonded CohFrict law has no viscous damping; its frictional
-    FrictViscoPM law is the same linear spring and Coulomb slider plus a normal
-    dashpot c_n = damping_ratio * 2 sqrt(m_eff k_n) (Ip2's ``betan``). The
-    ballast material is replaced by a FrictViscoMat with the same modulus,
-    stiffness ratio, friction and density, and the contacts are re-formed under
-    it (their shear forces carried over, so the settled bed keeps its state).
-
-    YADE cannot give a contact whose first body is a FrictViscoMat and second a
-    CohFrictMat a physics (InteractionLoop asserts on a swapped Ip2). Sphere
-    contacts are ordered by id: the asphalt and subgrade come before the ballast
-    (CohFrict first: fine), but the sleepers, set in after it, would not be, so
-    they get a FrictViscoMat copy of their material with no dashpot of its own
-    (a contact takes the larger betan: the ballast's). Box-sphere contacts have
-    the wall first, so the walls keep their CohFrict material. Asphalt and
-    subgrade keep their bonded law; their contacts with the ballast get the
-    dashpot.
-
-    Ip2 takes m_eff from the two bodies in contact, which for a clump are its
-    member spheres: each member is given its clump's mass (members' masses play
-    no part in a clump's motion), so the damping is that of the clumps, as in PFC.
-
-    Returns {"ballast_contacts": re-formed contacts, ...}; a ratio of 0 changes
-    nothing (the baseline).
-    """
-    if damping_ratio <= 0:
-        return {"ballast_contacts": 0, "damping_ratio": 0.0}
-    if damping_ratio > 1:
-        raise ValueError(f"ballast viscous damping ratio must be <= 1 (critical), got {damping_ratio}")
-    copies = {}
-
-    def viscous_copy(material, betan):
-        key = (material.id, betan)
-        if key not in copies:
-            copies[key] = O.materials.append(FrictViscoMat(
-                young=material.young, poisson=material.poisson, density=material.density,
-                frictionAngle=material.frictionAngle, betan=betan, label=f"{material.label}_viscous"))
-        return O.materials[copies[key]]
-
-    changed = set()
-    for group, betan in (("ballast", damping_ratio), ("sleepers", 0.0)):
-        for bid in info["ids"][group]:
-            body = O.bodies[bid]
-            parts = list(body.shape.members) if body.isClump else [bid]
-            for m in parts:
-                member = O.bodies[m]
-                member.material = viscous_copy(member.material, betan)
-                if body.isClump:
-                    member.state.mass = body.state.mass
-                changed.add(m)
-    loop = next(e for e in O.engines if e.__class__.__name__ == "InteractionLoop")
-    loop.physDispatcher.functors = loop.physDispatcher.functors + [
-        Ip2_FrictViscoMat_FrictViscoMat_FrictViscoPhys(label="ip_ballast_viscous"),
-        Ip2_FrictMat_FrictViscoMat_FrictViscoPhys(label="ip_ballast_viscous_other")]
-    loop.lawDispatcher.functors = loop.lawDispatcher.functors + [
-        Law2_ScGeom_FrictViscoPhys_CundallStrackVisco(label="law_ballast_viscous")]
-    shear = {}
-    for i in O.interactions:
-        if i.isReal and (i.id1 in changed or i.id2 in changed):
-            shear[(i.id1, i.id2)] = i.phys.shearForce
-    for pair in shear:
-        O.interactions.erase(*pair)
-    O.step()  # the collider re-detects the pairs and Ip2 gives them FrictViscoPhys
-    carried = 0
-    for (a, b), force in shear.items():
-        if O.interactions.has(a, b) and O.interactions[a, b].isReal:
-            O.interactions[a, b].phys.shearForce = force
-            carried += 1
-    return {"ballast_contacts": len(shear), "shear_forces_carried": carried, "damping_ratio": damping_ratio}
-
-
 def _erase_ballast(info, doomed):
     """Erase ballast clumps (and their members); drop them from the absorbing bands."""
     doomed = set(doomed)
@@ -692,59 +616,6 @@ def _refill_cribs(p, info, rng, n_sizes=1500, tries=10):
     info["n_ballast_disks"] = sum(len(O.bodies[c].shape.members) for c in info["ids"]["ballast"])
     info["ballast_mass_kg"] = sum(O.bodies[c].state.mass for c in info["ids"]["ballast"])
     return len(added)
-
-
-def apply_rail_panel_load(info, load_kN, settle_unbalanced, max_steps=50000):
-    """Put a constant downward load (kN per whole sleeper) on every sleeper and let the bed take it.
-
-    The slice carries load_kN * t / SLEEPER_LENGTH_M. Returns the steps it took
-    (0 when the load is off).
-    """
-    if load_kN <= 0:
-        return {"settle_steps": 0}
-    force = -1e3 * load_kN * info["thickness_m"] / SLEEPER_LENGTH_M
-    for sid in info["ids"]["sleepers"]:
-        O.forces.setPermF(sid, (0, force, 0))
-    start = O.iter
-    O.run(500, True)
-    while utils.unbalancedForce() > settle_unbalanced and O.iter - start < max_steps:
-        O.run(1000, True)
-    return {"settle_steps": O.iter - start}
-
-
-def restrain_sleeper_uplift(info, sleeper_id, stiffness_kN_mm):
-    """Hold a sleeper's vertical motion with a linear spring: the rails it is fastened to.
-
-    A pushed sleeper dilates the ballast under it and rises; fastened to the
-    rails it cannot rise freely, so its base presses harder on the ballast and
-    the base friction grows. The spring acts from the sleeper's level at this
-    call, with ``stiffness_kN_mm`` per whole sleeper (the slice takes t / 2.6 m
-    of it), applied every step by a PyRunner before the integrator (one body:
-    a few microseconds a step). Its force is capped at
-    ``lib/bed_ranges.UPLIFT_RESTRAINT_CAP_KN`` (beyond that the rails would
-    lift the panel). Returns a function giving the spring's force on the whole
-    sleeper (kN, downward positive), or None when the stiffness is 0.
-    """
-    if stiffness_kN_mm <= 0:
-        return None
-    scale = info["thickness_m"] / SLEEPER_LENGTH_M  # whole sleeper -> slice
-    state = O.bodies[sleeper_id].state
-    y0 = state.pos[1]
-
-    def whole_sleeper_kN():
-        return uplift_restraint_kN((state.pos[1] - y0) * 1e3, stiffness_kN_mm)
-
-    def spring():
-        O.forces.addF(sleeper_id, (0.0, -1e3 * whole_sleeper_kN() * scale, 0.0))
-
-    # PyRunner evaluates its command in yade's __main__ namespace
-    import __main__
-    __main__._sleeper_uplift_spring = spring
-    engines = list(O.engines)
-    at = next(i for i, e in enumerate(engines) if isinstance(e, NewtonIntegrator))
-    O.engines = engines[:at] + [PyRunner(command="_sleeper_uplift_spring()", iterPeriod=1,
-                                         label="sleeper_uplift_spring")] + engines[at:]
-    return whole_sleeper_kN
 
 
 def _refresh_friction():

@@ -89,7 +89,7 @@ import pandas as pd
 
 from analysis import resistance as fit_eq1
 from analysis.figures import resistance_figure
-from lib import bed, bed_ranges
+from lib import bed, bed_ranges, bed_switches
 from lib import params as lp
 from lib import results, runner, shoulder, vtk_forces
 
@@ -137,7 +137,7 @@ except RuntimeError as exc:
 build_time = time.time() - wall_start
 bed.integrator().damping = p["local_damping"]
 
-rail_panel = bed.apply_rail_panel_load(model, p["rail_panel_load_kN"], p["settle_unbalanced"])
+rail_panel = bed_switches.apply_rail_panel_load(model, p["rail_panel_load_kN"], p["settle_unbalanced"])
 sleeper = O.bodies[model["middle_sleeper"]]
 members = list(sleeper.shape.members.keys())
 x0 = sleeper.state.pos[0]
@@ -145,7 +145,7 @@ y0 = sleeper.state.pos[1]
 sleeper.state.blockedDOFs = "xzXYZ"  # pushed along x at constant speed, free to rise or sink
 sleeper.state.vel = (p["push_speed_m_s"], 0, 0)
 sleeper.state.angVel = (0, 0, 0)
-uplift_force_kN = bed.restrain_sleeper_uplift(model, sleeper.id, p["sleeper_uplift_stiffness_kN_mm"])
+uplift_force_kN = bed_switches.restrain_sleeper_uplift(model, sleeper.id, p["sleeper_uplift_stiffness_kN_mm"])
 per_sleeper = bed.SLEEPER_LENGTH_M / model["thickness_m"]  # slice -> whole sleeper
 O.step()
 sample_steps = max(1, int(round(p["sample_displacement_mm"] * 1e-3 / (p["push_speed_m_s"] * O.dt))))

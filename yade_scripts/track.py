@@ -42,7 +42,7 @@ Energy also leaves through the absorbing bands and friction.
 
 Switch (issue 6, off in the paper's baseline): ``ballast_viscous_damping`` > 0
 gives every ballast contact a viscous normal dashpot at that fraction of
-critical damping (lib/bed.py ``set_ballast_viscous_damping``: YADE's
+critical damping (lib/bed_switches.py ``set_ballast_viscous_damping``: YADE's
 FrictViscoPM law on the ballast, the contacts re-formed on the settled bed),
 the mechanism the paper's PFC model has and the CohFrict baseline lacks. The
 fixed timestep is reduced by sqrt(1 + xi^2) - xi, the stability limit of a
@@ -94,7 +94,7 @@ import pandas as pd
 
 from analysis import track as track_analysis
 from analysis.figures import track_figure
-from lib import bed, monitors
+from lib import bed, bed_switches, monitors
 from lib import params as lp
 from lib import results, runner
 from loads import eq2
@@ -178,7 +178,7 @@ slice_factor = model["thickness_m"] / p["load_length_m"]  # whole-load kN -> sli
 # A fixed dt (the stepper's, with a margin for contacts that stiffen under load), so that the
 # monitors sample at an even period: the spectrum needs it.
 xi = p["ballast_viscous_damping"]
-viscous = bed.set_ballast_viscous_damping(model, xi)
+viscous = bed_switches.set_ballast_viscous_damping(model, xi)
 bed.fix_timestep(0.9 * O.dt * (math.sqrt(1 + xi * xi) - xi))
 sample_steps = max(1, int(round(p["sample_period_s"] / O.dt)))
 duration = float(load_t[-1])
