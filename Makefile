@@ -13,7 +13,7 @@ ENGINE ?= local
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-pytest-xdist
 RESULTS := results
 
-.PHONY: help deps test study specimen resistance thickness speed loop report bed beds resistance-rate calibrate-specimen calibrate-resistance bench lab-curve loads smoke-bed-fixture clean
+.PHONY: help deps test study specimen resistance thickness speed loop report bed beds resistance-rate calibrate-specimen calibrate-resistance bench lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -33,6 +33,8 @@ help:
 	@echo "make bench               speed figures (printed, and written to results/bench.json)"
 	@echo "make lab-curve           rebuild the reference curves from the paper's published fits"
 	@echo "make loads               regenerate the synthesized 80/120/160 km/h load files"
+	@echo "make study-beds          settle the study's 8/16/24 cm beds again (after a change to the bed builder) into calibration/bed/settled (~32 min)"
+	@echo "make study FRESH_BEDS=1  the study without the shipped settled beds (settles them: +32 min)"
 	@echo "make smoke-bed-fixture   settle the tests' smoke bed again (after a change to the bed builder) into tests/fixtures/smoke_bed"
 	@echo "make deps                install Debian's yade and python packages if missing (needs root)"
 
@@ -73,7 +75,7 @@ specimen: deps
 
 RESISTANCE_KEYS := Q0_kN B Z C N r2_fit r2_vs_measured rmse_vs_measured_kN correlation_vs_measured ballast_friction peak_resistance_kN resistance_at_2mm_kN \
 	n_ballast n_asphalt n_subgrade wall_time_s particle_steps_per_s
-resistance: deps
+resistance: deps shipped-beds
 	$(PY) -m lib.sweep yade_scripts/resistance.table yade_scripts/resistance.py --experiment resistance \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
 	$(PY) -m analysis aggregate $(RESULTS)/resistance --runs seed1 --keys $(RESISTANCE_KEYS) \
@@ -82,7 +84,7 @@ resistance: deps
 # Is the default push quasi-static? The same bed pushed at RATE_SLOW (m/s), compared with make resistance's
 # run after a 0.5 mm running mean (stick-slip): results/resistance/rate_check.json.
 RATE_SLOW ?= 0.001
-resistance-rate: deps
+resistance-rate: deps shipped-beds
 	@test -f $(RESULTS)/resistance/seed1/series.csv || $(MAKE) --no-print-directory resistance
 	$(YADE) yade_scripts/resistance.py resolution=default seed=1 push_speed_m_s=$(RATE_SLOW) \
 	    run_name=seed1-push$(RATE_SLOW) results_dir=$(RESULTS)
@@ -92,13 +94,13 @@ resistance-rate: deps
 	@cat $(RESULTS)/resistance/rate_check.json
 
 # The sweeps run as parallel single-thread yade jobs; a failed row fails the target.
-thickness: deps
+thickness: deps shipped-beds
 	$(PY) -m lib.sweep yade_scripts/thickness.table yade_scripts/track.py --experiment thickness \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'thickness'"
 	$(PY) -m analysis summarize-thickness $(RESULTS)/thickness --runs t8cm t16cm t24cm \
 	    --out $(RESULTS)/thickness/summary.json
 
-speed: deps
+speed: deps shipped-beds
 	$(PY) -m lib.sweep yade_scripts/speed.table yade_scripts/track.py --experiment speed \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'speed'"
 	$(PY) -m analysis summarize-speed $(RESULTS)/speed --runs v80kmh v120kmh v160kmh \
@@ -109,19 +111,19 @@ speed: deps
 # -> the best by BIC -> error before/after. results/loop/{summary.json,<experiment>.json,<experiment>.png}.
 LOOP_RUNS ?= 1
 LOOP_STAGES ?= 2
-loop: deps
+loop: deps shipped-beds
 	$(PY) -m calibration.loop --results $(RESULTS) --jobs $(JOBS) --max-runs $(LOOP_RUNS) --stages $(LOOP_STAGES)
 
 # The reproduction report from whatever results/ holds (a missing result is shown as missing).
 report:
 	$(PY) -m analysis.report --results $(RESULTS) --out report
 
-bed: deps
+bed: deps shipped-beds
 	$(YADE) yade_scripts/bed.py resolution=default run_name=default-t16cm
 
 # The study's three beds (yade_scripts/beds.table) built, settled and cached as parallel jobs, each drawn
 # and described in results/bed/<row>/ (Figure 9); a bed already in the cache is only loaded and drawn.
-beds: deps
+beds: deps shipped-beds
 	$(PY) -m lib.sweep yade_scripts/beds.table yade_scripts/bed.py --experiment bed \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
 
@@ -141,11 +143,36 @@ smoke-bed-fixture: deps
 	mkdir -p $(SMOKE_BED_FIXTURE) && mv $(SMOKE_BED_FIXTURE).new/* $(SMOKE_BED_FIXTURE)/ && rmdir $(SMOKE_BED_FIXTURE).new
 	@ls -l $(SMOKE_BED_FIXTURE)
 
+# The study's three default beds, settled and shipped (calibration/bed/settled, its README): copied into the
+# cache, where the scripts find them by their cache key, so that make study loads them instead of settling
+# them (32 min on 2 cores). A file already in the cache is kept. A shipped bed made by other code (another
+# builder source, YADE, numpy, architecture) has another key and is never loaded: the bed is settled anew.
+# FRESH_BEDS=1 leaves them out.
+SETTLED_BEDS := calibration/bed/settled
+shipped-beds:
+ifndef FRESH_BEDS
+	@mkdir -p results/cache; for f in $(SETTLED_BEDS)/bed-default-*; do \
+	  [ -e "$$f" ] && [ ! -e "results/cache/$${f##*/}" ] && cp "$$f" results/cache/; done; true
+endif
+
+# Settle the shipped beds again (after a change to the bed builder; test_the_shipped_study_beds_carry_this_codes_cache_key
+# fails until then): beds.table with an empty cache, each row's params.json kept as provenance-<row>.json.
+study-beds: deps
+	rm -rf $(SETTLED_BEDS).new && mkdir -p $(SETTLED_BEDS).new
+	$(PY) -m lib.sweep yade_scripts/beds.table yade_scripts/bed.py --experiment bed --results $(CURDIR)/$(SETTLED_BEDS).new/results \
+	    --jobs $(JOBS) resolution="'default'" cache_dir="'$(CURDIR)/$(SETTLED_BEDS).new'"
+	for row in $$(awk '!/^#/ && NF && $$1 != "description" {print $$1}' yade_scripts/beds.table); do \
+	  mv $(SETTLED_BEDS).new/results/bed/$$row/params.json $(SETTLED_BEDS).new/provenance-$$row.json; \
+	  mv $(SETTLED_BEDS).new/results/bed/$$row/bed.json $(SETTLED_BEDS).new/bed-$$row.json; done
+	rm -rf $(SETTLED_BEDS).new/results $(SETTLED_BEDS)/bed-default-* $(SETTLED_BEDS)/provenance-* $(SETTLED_BEDS)/bed-t*.json
+	mv $(SETTLED_BEDS).new/* $(SETTLED_BEDS)/ && rmdir $(SETTLED_BEDS).new
+	@ls -l $(SETTLED_BEDS)
+
 calibrate-specimen: deps
 	$(PY) -m calibration.specimen.calibrate
 
 # The ballast's contact friction against the in-situ resistance curve (default resolution, ~15 min).
-calibrate-resistance: deps
+calibrate-resistance: deps shipped-beds
 	$(PY) -m calibration.resistance.calibrate --results $(RESULTS)
 
 # Regenerate the reference curves rebuilt from the paper's published fits, and the synthesized loads.

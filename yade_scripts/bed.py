@@ -9,10 +9,13 @@ bed coloured by layer.
 
 Run:   yade -n -x yade_scripts/bed.py [name=value ...]
 Writes results/bed/<run>/{bed.json, summary.json (the same), particles.csv, bed.png, params.json}.
+With ``dry_run=True`` it validates the parameters, prints ``{"bed_file": ..., "cached": ...}`` (the
+settled bed these parameters load, by its cache key) and exits without simulating or writing.
 Under yade-batch with yade_scripts/beds.table it settles the 8/16/24 cm beds as
 parallel jobs, so that the resistance and track runs of `make study` load them
 from the cache.
 """
+import json
 import math
 import os
 import sys
@@ -35,6 +38,7 @@ readParamsFromTable(
     cache_dir="results/cache",
     results_dir="results",
     run_name="",
+    dry_run=False,  # only print (JSON) which cached bed file these parameters need and whether it is there
 )
 from yade.params import table
 
@@ -58,6 +62,13 @@ try:
 except lp.ParameterError as exc:
     print(f"bed: bad parameter: {exc}", file=sys.stderr)
     sys.exit(2)
+
+if p["dry_run"]:
+    # the file name bed.build looks for (lib/bed.py: relative cache folders are taken from the repository root)
+    cache_dir = p["cache_dir"] if os.path.isabs(p["cache_dir"]) else os.path.join(results.repo_root(), p["cache_dir"])
+    bed_file = os.path.join(cache_dir, f"bed-{p['resolution']}-{bed.cache_key(p, bed_cal, asphalt_cal)}.yade.gz")
+    print(json.dumps({"bed_file": bed_file, "cached": os.path.exists(bed_file) and os.path.exists(bed_file + ".json")}))
+    sys.exit(0)
 
 start = time.time()
 try:

@@ -1,0 +1,60 @@
+"""The study's settled default beds shipped in calibration/bed/settled (make study loads them, under yade).
+
+They save `make study` the 32 min of settling its three beds, but only while they are what this code
+would settle: they are found by the same cache key as any cached bed (parameters, calibrations, the
+bed builder's source, YADE, numpy, architecture). These tests fail when the shipped beds no longer
+carry this code's key, so that they are made again (`make study-beds`) rather than silently skipped.
+"""
+import json
+import pathlib
+
+import pytest
+
+from conftest import ROOT, requires_yade, run_yade
+
+pytestmark = requires_yade
+
+SETTLED = pathlib.Path(ROOT) / "calibration" / "bed" / "settled"
+
+
+def _bed_rows():
+    """(description, asphalt_thickness_m) of yade_scripts/beds.table."""
+    lines = [line.split() for line in (pathlib.Path(ROOT) / "yade_scripts" / "beds.table").read_text().splitlines()
+             if line.strip() and not line.lstrip().startswith("#")]
+    header, rows = lines[0], lines[1:]
+    assert header == ["description", "asphalt_thickness_m"], header
+    return [(row[0], float(row[1])) for row in rows]
+
+
+def _dry_run(*args):
+    out = run_yade("yade_scripts/bed.py", "resolution=default", "dry_run=True", *args, timeout=120)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("row,thickness_m", _bed_rows())
+def test_the_shipped_study_beds_carry_this_codes_cache_key(row, thickness_m):
+    found = _dry_run(f"asphalt_thickness_m={thickness_m}", f"cache_dir={SETTLED}")
+    assert found["cached"], (
+        f"calibration/bed/settled has no bed for {row} under this code's cache key ({found['bed_file']}): the bed "
+        "builder, a calibration, YADE or numpy changed, so make study would settle the bed itself (+32 min). "
+        "Run `make study-beds` and commit calibration/bed/settled")
+    # the shipped description of that bed: made for this row, at default resolution, and its asphalt layer as
+    # thick as asked within the lattice's quantisation (one default asphalt sphere diameter, 22 mm)
+    provenance = json.loads((SETTLED / f"provenance-{row}.json").read_text())
+    assert provenance["parameters"]["asphalt_thickness_m"] == thickness_m
+    assert provenance["parameters"]["resolution"] == "default"
+    described = json.loads((SETTLED / f"bed-{row}.json").read_text())
+    assert described["from_cache"] is False, "the shipped bed was settled by its own run, not copied from a cache"
+    assert described["asphalt_thickness_m"] == pytest.approx(thickness_m, abs=0.022)
+    assert described["max_overlap_over_radius"] < 0.05
+
+
+def test_a_dry_run_names_a_bed_that_is_not_cached_and_writes_nothing(tmp_path):
+    found = _dry_run("asphalt_thickness_m=0.16", f"cache_dir={tmp_path}", f"results_dir={tmp_path / 'results'}")
+    assert found["cached"] is False
+    assert pathlib.Path(found["bed_file"]).parent == tmp_path
+    assert pathlib.Path(found["bed_file"]).name.startswith("bed-default-")
+    assert list(tmp_path.iterdir()) == [], "a dry run writes nothing"
+    # another thickness is another bed
+    assert _dry_run("asphalt_thickness_m=0.08", f"cache_dir={tmp_path}")["bed_file"] != found["bed_file"]
