@@ -27,7 +27,7 @@ help:
 	@echo "make loop                specimen, resistance, track: residual vs measured -> effect -> mechanism switch calibrated -> error before/after (LOOP_STAGES mechanisms, one after another)"
 	@echo "make report              report/index.html and report/summary.md: the paper's numbers beside ours"
 	@echo "make bed                 build, settle and draw the 16 cm bed (Figure 9)"
-	@echo "make beds                the study's 8/16/24 cm beds settled side by side and cached, each drawn"
+	@echo "make beds                the study's 8/16/24 cm beds (shipped, or settled side by side and cached), each drawn"
 	@echo "make calibrate-specimen  recalibrate the specimen bond parameters against the lab curve"
 	@echo "make calibrate-resistance  recalibrate the ballast contact friction against the in-situ resistance curve"
 	@echo "make bench               speed figures (printed, and written to results/bench.json)"
@@ -54,13 +54,16 @@ deps:
 test: deps
 	$(PY) -m pytest -q -n $(JOBS) --dist loadscope --durations=15 tests
 
-# beds first: it settles the 8/16/24 cm beds side by side, and resistance, thickness, speed and the loop
-# then load them from the cache. The wall time goes to results/study_wall_time.json (make bench reports it).
+# beds first: it loads the shipped 8/16/24 cm beds (or settles them side by side, with FRESH_BEDS=1 or when
+# they are stale), and resistance, thickness, speed and the loop then load them from the cache. The wall
+# time and where the beds came from go to results/study_wall_time.json (make bench reports it).
 STUDY_TARGETS := specimen beds resistance thickness speed loop report
 study: deps
 	@start=$$(date +%s); \
 	$(MAKE) --no-print-directory $(STUDY_TARGETS); \
-	$(PY) -c "import json,sys; json.dump({'wall_time_s': float(sys.argv[1]), 'targets': sys.argv[2]}, open('$(RESULTS)/study_wall_time.json', 'w'))" $$(( $$(date +%s) - start )) "$(STUDY_TARGETS)"
+	$(PY) -c "import glob,json,sys; json.dump({'wall_time_s': float(sys.argv[1]), 'targets': sys.argv[2], \
+	    'beds_loaded_from_cache': {p.split('/')[-2]: json.load(open(p))['from_cache'] for p in sorted(glob.glob('$(RESULTS)/bed/*/bed.json'))}, \
+	    'shipped_beds_used': not sys.argv[3]}, open('$(RESULTS)/study_wall_time.json', 'w'))" $$(( $$(date +%s) - start )) "$(STUDY_TARGETS)" "$(FRESH_BEDS)"
 	@echo "study done: see $(RESULTS)/ and report/index.html"
 
 # Four packings (seeds) at default resolution as parallel single-thread jobs; the
@@ -122,7 +125,8 @@ bed: deps shipped-beds
 	$(YADE) yade_scripts/bed.py resolution=default run_name=default-t16cm
 
 # The study's three beds (yade_scripts/beds.table) built, settled and cached as parallel jobs, each drawn
-# and described in results/bed/<row>/ (Figure 9); a bed already in the cache is only loaded and drawn.
+# and described in results/bed/<row>/ (Figure 9); a bed already in the cache (the shipped ones) is only
+# loaded and drawn.
 beds: deps shipped-beds
 	$(PY) -m lib.sweep yade_scripts/beds.table yade_scripts/bed.py --experiment bed \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
