@@ -134,12 +134,14 @@ beds: deps shipped-beds
 # The settled smoke bed that the tests load instead of settling it (~8 min) in every session. Its cache
 # key holds the bed builder's source (lib/bed.py builder_fingerprint), so after a change to the builder
 # the tests settle a bed themselves and fail test_the_committed_smoke_bed_carries_this_codes_cache_key
-# until this is run and its files committed. The arguments are tests/conftest.py's SMOKE_BED_ARGS;
+# until this is run and its files committed. The arguments are read from tests/conftest.py's SMOKE_BED_ARGS;
 # the run's params.json (parameters, versions, host, date) is kept as provenance.json beside the bed.
 SMOKE_BED_FIXTURE := tests/fixtures/smoke_bed
+SMOKE_BED_ARGS = $(shell cd tests && $(PY) -c "from conftest import SMOKE_BED_ARGS; print(*SMOKE_BED_ARGS)")
 smoke-bed-fixture: deps
+	@[ -n "$(SMOKE_BED_ARGS)" ] || { echo "error: cannot read SMOKE_BED_ARGS from tests/conftest.py" >&2; exit 1; }
 	rm -rf $(SMOKE_BED_FIXTURE).new && mkdir -p $(SMOKE_BED_FIXTURE).new
-	env -u YADE_BATCH $(YADE) yade_scripts/bed.py resolution=smoke seed=3 cache_dir=$(CURDIR)/$(SMOKE_BED_FIXTURE).new \
+	env -u YADE_BATCH $(YADE) yade_scripts/bed.py $(SMOKE_BED_ARGS) cache_dir=$(CURDIR)/$(SMOKE_BED_FIXTURE).new \
 	    results_dir=$(CURDIR)/$(SMOKE_BED_FIXTURE).new/results run_name=b
 	mv $(SMOKE_BED_FIXTURE).new/results/bed/b/params.json $(SMOKE_BED_FIXTURE).new/provenance.json
 	mv $(SMOKE_BED_FIXTURE).new/results/bed/b/bed.json $(SMOKE_BED_FIXTURE).new/bed.json

@@ -65,7 +65,7 @@ def _ok(out):
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
 
 
-SMOKE_BED_ARGS = ("resolution=smoke", "seed=3")  # the same as `make smoke-bed-fixture`
+SMOKE_BED_ARGS = ("resolution=smoke", "seed=3")  # `make smoke-bed-fixture` settles the fixture with these
 # The smoke bed settled by `make smoke-bed-fixture` (README there): settling it takes ~8 min of one core.
 SMOKE_BED_FIXTURE = pathlib.Path(ROOT) / "tests" / "fixtures" / "smoke_bed"
 
