@@ -7,6 +7,7 @@ renamed into place only when complete; a run that fails leaves nothing.
 import os
 import platform
 import shutil
+import subprocess
 import time
 
 from analysis import io
@@ -25,9 +26,26 @@ def yade_version():
         return "unknown"
 
 
+def source_revision(root=None):
+    """The repository's commit and whether tracked files differ from it: {"commit": sha or None, "modified": bool or None}.
+
+    None where it cannot be told (no git, not a checkout): a copy of the package without its history.
+    """
+    root = root or repo_root()
+    try:
+        commit = subprocess.run(["git", "-C", root, "rev-parse", "HEAD"], capture_output=True, text=True,
+                                timeout=10, check=True).stdout.strip()
+        status = subprocess.run(["git", "-C", root, "status", "--porcelain", "--untracked-files=no"],
+                                capture_output=True, text=True, timeout=10, check=True).stdout
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "modified": None}
+    return {"commit": commit, "modified": bool(status.strip())}
+
+
 def provenance():
-    """What a reader needs to rerun: YADE and Python versions, host, date."""
+    """What a reader needs to rerun: the code's commit, YADE and Python versions, host, date."""
     return {
+        **source_revision(),
         "yade_version": yade_version(),
         "python": platform.python_version(),
         "host": platform.node(),

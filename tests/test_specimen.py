@@ -1,12 +1,13 @@
 """Smoke runs of the uniaxial compression specimen under yade: physics, not copied numbers."""
 import json
 import os
+import subprocess
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import requires_yade, run_yade
+from conftest import ROOT, requires_yade, run_yade
 
 pytestmark = requires_yade
 SCRIPT = "yade_scripts/specimen.py"
@@ -64,6 +65,13 @@ def test_summary_agrees_with_series_and_files_are_complete(smoke_run):
     assert np.median(np.abs(s["stress_top_MPa"] - s["stress_bottom_MPa"]) / s["stress_MPa"]) < 0.1
     params = json.loads((folder / "params.json").read_text())
     assert params["parameters"]["seed"] == 7 and params["provenance"]["yade_version"].startswith("2023")
+    # the code's commit, as git tells it here (None outside a checkout)
+    try:
+        head = subprocess.run(["git", "-C", ROOT, "rev-parse", "HEAD"], capture_output=True, text=True)
+        commit = head.stdout.strip() if head.returncode == 0 else None
+    except OSError:  # no git
+        commit = None
+    assert params["provenance"]["commit"] == commit
 
 
 def test_same_seed_gives_the_same_summary(smoke_run, tmp_path):
