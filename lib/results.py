@@ -33,11 +33,13 @@ def source_revision(root=None):
     """
     root = root or repo_root()
     try:
-        commit = subprocess.run(["git", "-C", root, "rev-parse", "HEAD"], capture_output=True, text=True,
-                                timeout=10, check=True).stdout.strip()
+        top, commit = subprocess.run(["git", "-C", root, "rev-parse", "--show-toplevel", "HEAD"], capture_output=True,
+                                     text=True, timeout=10, check=True).stdout.splitlines()
+        if os.path.realpath(top) != os.path.realpath(root):  # the package copied into another repository
+            return {"commit": None, "modified": None}
         status = subprocess.run(["git", "-C", root, "status", "--porcelain", "--untracked-files=no"],
                                 capture_output=True, text=True, timeout=10, check=True).stdout
-    except (OSError, subprocess.SubprocessError):
+    except (OSError, subprocess.SubprocessError, ValueError):
         return {"commit": None, "modified": None}
     return {"commit": commit, "modified": bool(status.strip())}
 

@@ -65,10 +65,12 @@ def test_summary_agrees_with_series_and_files_are_complete(smoke_run):
     assert np.median(np.abs(s["stress_top_MPa"] - s["stress_bottom_MPa"]) / s["stress_MPa"]) < 0.1
     params = json.loads((folder / "params.json").read_text())
     assert params["parameters"]["seed"] == 7 and params["provenance"]["yade_version"].startswith("2023")
-    # the code's commit, as git tells it here (None outside a checkout)
+    # the code's commit, as git tells it here (None outside a checkout of this repository)
     try:
-        head = subprocess.run(["git", "-C", ROOT, "rev-parse", "HEAD"], capture_output=True, text=True)
-        commit = head.stdout.strip() if head.returncode == 0 else None
+        head = subprocess.run(["git", "-C", ROOT, "rev-parse", "--show-toplevel", "HEAD"], capture_output=True, text=True)
+        lines = head.stdout.splitlines()
+        ours = head.returncode == 0 and os.path.realpath(lines[0]) == os.path.realpath(ROOT)
+        commit = lines[1] if ours else None
     except OSError:  # no git
         commit = None
     assert params["provenance"]["commit"] == commit
