@@ -190,7 +190,7 @@ lab-curve:
 loads:
 	$(PY) -m loads data
 
-bench: deps
+bench: deps shipped-beds
 	$(PY) -m lib.bench --results $(RESULTS)
 
 clean:

@@ -9,7 +9,7 @@ a time, single-threaded, so figures are comparable):
   to a bare YADE loop over the same bodies and engines (goal <= 1.10);
 - resistance and track (Eq. 2, one cycle) at default resolution on the 16 cm
   bed: particle-steps per second, dt, and the bed's build time (the settled bed
-  comes from the cache when `make study` or `make resistance` made it);
+  comes from the cache: `make bench` copies the shipped beds of calibration/bed/settled there);
 - the 3-row thickness table (one Eq. 2 cycle per row) with 2 parallel
   single-thread jobs against 1 job (goal: >= 1.7x faster);
 - the wall time of the last `make study` (results/study_wall_time.json; goal
