@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from calibration import loop
-from conftest import ROOT, _ok, requires_yade, run_yade
+from conftest import ROOT, SMOKE_BED_ARGS, _ok, requires_yade, run_yade
 
 pytestmark = requires_yade
 
@@ -23,7 +23,9 @@ def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke_push, t
     # which the loop is not told; it tries the three resistance mechanisms from the baseline.
     # --max-runs 0: the rerun candidates get their scan only (the rail load its probe, the uplift
     # restraint its 3-value grid), while the end faces, added without reruns, step to convergence.
-    common = [f"cache_dir={smoke_push['root'] / 'cache'}", "seed=3", "max_displacement_mm=3"]
+    # the fixture's bed arguments without resolution=, which the loop sets itself (--resolution smoke)
+    bed_args = [a for a in SMOKE_BED_ARGS if not a.startswith("resolution=")]
+    common = [f"cache_dir={smoke_push['root'] / 'cache'}", *bed_args, "max_displacement_mm=3"]
     made = run_yade("yade_scripts/resistance.py", "resolution=smoke", f"results_dir={tmp_path / 'lab'}",
                     "run_name=hidden", "shoulder_pressure_coefficient=2.5", *common, timeout=900)
     _ok(made)
