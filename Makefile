@@ -190,8 +190,10 @@ lab-curve:
 loads:
 	$(PY) -m loads data
 
+# BENCH_PARTS picks some of specimen,bed_runs,thickness_sweep,study (e.g. make bench BENCH_PARTS=thickness_sweep)
+BENCH_PARTS ?= specimen,bed_runs,thickness_sweep,study
 bench: deps shipped-beds
-	$(PY) -m lib.bench --results $(RESULTS)
+	$(PY) -m lib.bench --results $(RESULTS) --parts $(BENCH_PARTS)
 
 clean:
 	rm -rf $(RESULTS) report

@@ -18,6 +18,7 @@ a time, single-threaded, so figures are comparable):
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -78,38 +79,122 @@ def bench_bed_runs(results, resolution="default"):
     return out
 
 
+def best_makespan_s(row_times_s, slots):
+    """Shortest wall time (s) in which single-thread rows of ``row_times_s`` (s) can run on ``slots`` slots.
+
+    Exhaustive over the rows' assignments (a table has a handful of rows), so it is the bound of any
+    scheduler: ``sum(row_times_s) / best_makespan_s(...)`` is the largest speedup that running the rows
+    side by side can give, if each row takes as long beside another as alone.
+    """
+    times = [float(t) for t in row_times_s]
+    if not times or slots < 1 or any(not t >= 0 for t in times):
+        raise ValueError(f"best_makespan_s: need row times >= 0 and slots >= 1, got {row_times_s}, {slots}")
+    best = [sum(times)]
+
+    def place(i, loads):
+        if max(loads) >= best[0]:
+            return
+        if i == len(times):
+            best[0] = max(loads)
+            return
+        for k in range(slots):
+            if k and loads[k] == loads[k - 1]:
+                continue  # the same partial schedule as slot k-1
+            loads[k] += times[i]
+            place(i + 1, loads)
+            loads[k] -= times[i]
+
+    place(0, [0.0] * slots)
+    return best[0]
+
+
+def drift_cancelling_speedup(serial_s, parallel_s):
+    """Speedup of the parallel runs over the serial ones, measured in the order serial, parallel, parallel, serial.
+
+    Parameters
+    ----------
+    serial_s, parallel_s : pair of float
+        Wall times (s) of the first and second serial pass, and of the first and second parallel pass.
+
+    Returns
+    -------
+    dict
+        ``speedup`` = sum(serial_s) / sum(parallel_s), which cancels a machine speed that changes
+        linearly over the four passes, and ``machine_speed_change`` = serial_s[1] / serial_s[0] - 1, the
+        change in the serial pass's time between the start and the end of the measurement.
+    """
+    if len(serial_s) != 2 or len(parallel_s) != 2 or min(*serial_s, *parallel_s) <= 0:
+        raise ValueError(f"drift_cancelling_speedup: need two positive times each, got {serial_s}, {parallel_s}")
+    return {"speedup": sum(serial_s) / sum(parallel_s), "machine_speed_change": serial_s[1] / serial_s[0] - 1.0}
+
+
+def _sweep_once(results, folder, jobs, resolution):
+    start = time.time()
+    cmd = [sys.executable, "-m", "lib.sweep", "yade_scripts/thickness.table", "yade_scripts/track.py",
+           "--experiment", "thickness", "--results", folder, "--jobs", str(jobs), f"resolution='{resolution}'",
+           "experiment='thickness'", "cycles=1", f"cache_dir='{os.path.join(results, 'cache')}'"]
+    if os.path.exists(folder):
+        shutil.rmtree(folder)  # a sweep skips rows it finds done: each pass must run every row
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    if out.returncode != 0:
+        sys.stderr.write(out.stdout[-3000:] + out.stderr[-3000:])
+        raise SystemExit(f"bench: {' '.join(cmd)} failed with exit status {out.returncode}")
+    wall = time.time() - start
+    rows = {}
+    for row in sorted(os.listdir(os.path.join(folder, "thickness"))):
+        path = os.path.join(folder, "thickness", row, "summary.json")
+        if os.path.exists(path):
+            rows[row] = _summary(os.path.join(folder), "thickness", row)["wall_time_s"]
+    return wall, rows
+
+
 def bench_parallel_sweep(results, resolution="default"):
-    """The thickness table with one Eq. 2 cycle per row, 2 jobs against 1 (the beds from the cache if there)."""
-    times = {}
-    for jobs in (2, 1):
-        folder = os.path.join(results, f"bench-sweep-j{jobs}")
-        start = time.time()
-        cmd = [sys.executable, "-m", "lib.sweep", "yade_scripts/thickness.table", "yade_scripts/track.py",
-               "--experiment", "thickness", "--results", folder, "--jobs", str(jobs), f"resolution='{resolution}'",
-               "experiment='thickness'", "cycles=1", f"cache_dir='{os.path.join(results, 'cache')}'"]
-        out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-        if out.returncode != 0:
-            sys.stderr.write(out.stdout[-3000:] + out.stderr[-3000:])
-            raise SystemExit(f"bench: {' '.join(cmd)} failed with exit status {out.returncode}")
-        times[jobs] = time.time() - start
-    return {"rows": 3, "wall_time_2_jobs_s": times[2], "wall_time_1_job_s": times[1],
-            "speedup": times[1] / times[2], "goal_speedup": 1.7}
+    """The thickness table with one Eq. 2 cycle per row, 2 jobs against 1 (the beds from the cache if there).
+
+    The passes run 1 job, 2 jobs, 2 jobs, 1 job: the speed of these shared virtual machines drifts by
+    tens of percent within minutes, and this order cancels a linear drift (``drift_cancelling_speedup``).
+    The serial passes' row times give the bound that single-thread rows on 2 slots can reach.
+    """
+    serial, parallel, row_times = [], [], {}
+    for n, jobs in enumerate((1, 2, 2, 1)):
+        wall, rows = _sweep_once(results, os.path.join(results, f"bench-sweep-{n + 1}-j{jobs}"), jobs, resolution)
+        (serial if jobs == 1 else parallel).append(wall)
+        row_times[f"pass{n + 1}_j{jobs}"] = rows
+    figures = drift_cancelling_speedup(serial, parallel)
+    first_serial_rows = list(row_times["pass1_j1"].values())
+    return {"rows": len(first_serial_rows), "passes": "1 job, 2 jobs, 2 jobs, 1 job",
+            "wall_time_1_job_s": serial, "wall_time_2_jobs_s": parallel,
+            "speedup": figures["speedup"], "goal_speedup": 1.7,
+            "bound_speedup_single_thread_rows": sum(first_serial_rows) / best_makespan_s(first_serial_rows, 2),
+            "machine_speed_change": figures["machine_speed_change"], "row_wall_time_s": row_times}
+
+
+PARTS = ("specimen", "bed_runs", "thickness_sweep", "study")
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python3 -m lib.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--results", default="results")
+    parser.add_argument("--parts", default=",".join(PARTS),
+                        help=f"comma-separated, of {', '.join(PARTS)} (default: all); bench.json holds those measured")
     args = parser.parse_args(argv)
+    parts = [p for p in args.parts.split(",") if p]
+    unknown = sorted(set(parts) - set(PARTS))
+    if unknown or not parts:
+        parser.error(f"--parts: unknown part(s) {', '.join(unknown) or '(none given)'}; known: {', '.join(PARTS)}")
     results = args.results if os.path.isabs(args.results) else os.path.join(ROOT, args.results)
-    figures = {"date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
-    figures["specimen"] = bench_specimen(results)
-    figures.update(bench_bed_runs(results))
-    figures["thickness_sweep"] = bench_parallel_sweep(results)
+    figures = {"date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "parts": parts}
+    if "specimen" in parts:
+        figures["specimen"] = bench_specimen(results)
+    if "bed_runs" in parts:
+        figures.update(bench_bed_runs(results))
+    if "thickness_sweep" in parts:
+        figures["thickness_sweep"] = bench_parallel_sweep(results)
     study = os.path.join(results, "study_wall_time.json")
-    if os.path.exists(study):
+    if "study" in parts and os.path.exists(study):
         with open(study) as stream:
             figures["study"] = dict(json.load(stream), goal_wall_time_s=1800.0)
-    else:
+    elif "study" in parts:
         figures["study"] = {"wall_time_s": "missing: run `make study` first"}
     for name, block in figures.items():
         if isinstance(block, dict):
