@@ -1,7 +1,7 @@
 """`make bench`: speed figures of the models, printed and written to results/bench.json.
 
 Runs under /usr/bin/python3 and starts yade for each measurement (one process at
-a time, single-threaded, so figures are comparable):
+a time, single-threaded, so figures are comparable; ``--parts`` picks some):
 
 - specimen at default resolution: particle-steps per second of the loading
   phase, dt as a fraction of the critical step (the GlobalStiffnessTimeStepper
@@ -11,7 +11,9 @@ a time, single-threaded, so figures are comparable):
   bed: particle-steps per second, dt, and the bed's build time (the settled bed
   comes from the cache: `make bench` copies the shipped beds of calibration/bed/settled there);
 - the 3-row thickness table (one Eq. 2 cycle per row) with 2 parallel
-  single-thread jobs against 1 job (goal: >= 1.7x faster);
+  single-thread jobs against 1 job (goal: >= 1.7x faster), in the order 1, 2, 2, 1
+  jobs so that a drift in the machine's speed cancels, with the bound that
+  single-thread rows on 2 slots can reach;
 - the wall time of the last `make study` (results/study_wall_time.json; goal
   <= 30 minutes on 2 cores).
 """
