@@ -30,7 +30,7 @@ help:
 	@echo "make beds                the study's 8/16/24 cm beds (shipped, or settled side by side and cached), each drawn"
 	@echo "make calibrate-specimen  recalibrate the specimen bond parameters against the lab curve"
 	@echo "make calibrate-resistance  recalibrate the ballast contact friction against the in-situ resistance curve"
-	@echo "make bench               speed figures (printed, and written to results/bench.json)"
+	@echo "make bench               speed figures (printed, and written to results/bench.json; BENCH_PARTS=thickness_sweep runs one part)"
 	@echo "make lab-curve           rebuild the reference curves from the paper's published fits"
 	@echo "make loads               regenerate the synthesized 80/120/160 km/h load files"
 	@echo "make study-beds          settle the study's 8/16/24 cm beds again (after a change to the bed builder) into calibration/bed/settled (~32 min)"
