@@ -190,10 +190,9 @@ lab-curve:
 loads:
 	$(PY) -m loads data
 
-# BENCH_PARTS picks some of specimen,bed_runs,thickness_sweep,study (e.g. make bench BENCH_PARTS=thickness_sweep)
-BENCH_PARTS ?= specimen,bed_runs,thickness_sweep,study
+# BENCH_PARTS picks some of lib.bench's parts (e.g. make bench BENCH_PARTS=thickness_sweep); unset, all of them
 bench: deps shipped-beds
-	$(PY) -m lib.bench --results $(RESULTS) --parts $(BENCH_PARTS)
+	$(PY) -m lib.bench --results $(RESULTS) $(if $(BENCH_PARTS),--parts $(BENCH_PARTS))
 
 clean:
 	rm -rf $(RESULTS) report

@@ -142,11 +142,9 @@ def _sweep_once(results, folder, jobs, resolution):
         sys.stderr.write(out.stdout[-3000:] + out.stderr[-3000:])
         raise SystemExit(f"bench: {' '.join(cmd)} failed with exit status {out.returncode}")
     wall = time.time() - start
-    rows = {}
-    for row in sorted(os.listdir(os.path.join(folder, "thickness"))):
-        path = os.path.join(folder, "thickness", row, "summary.json")
-        if os.path.exists(path):
-            rows[row] = _summary(os.path.join(folder), "thickness", row)["wall_time_s"]
+    runs = os.path.join(folder, "thickness")
+    rows = {row: _summary(folder, "thickness", row)["wall_time_s"] for row in sorted(os.listdir(runs))
+            if os.path.exists(os.path.join(runs, row, "summary.json"))}  # the row folders, not logs/
     return wall, rows
 
 
@@ -193,11 +191,12 @@ def main(argv=None):
     if "thickness_sweep" in parts:
         figures["thickness_sweep"] = bench_parallel_sweep(results)
     study = os.path.join(results, "study_wall_time.json")
-    if "study" in parts and os.path.exists(study):
-        with open(study) as stream:
-            figures["study"] = dict(json.load(stream), goal_wall_time_s=1800.0)
-    elif "study" in parts:
-        figures["study"] = {"wall_time_s": "missing: run `make study` first"}
+    if "study" in parts:
+        if os.path.exists(study):
+            with open(study) as stream:
+                figures["study"] = dict(json.load(stream), goal_wall_time_s=1800.0)
+        else:
+            figures["study"] = {"wall_time_s": "missing: run `make study` first"}
     for name, block in figures.items():
         if isinstance(block, dict):
             print(f"[{name}]")
