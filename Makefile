@@ -57,13 +57,23 @@ test: deps
 # beds first: it loads the shipped 8/16/24 cm beds (or settles them side by side, with FRESH_BEDS=1 or when
 # they are stale), and resistance, thickness, speed and the loop then load them from the cache. The wall
 # time and where the beds came from go to results/study_wall_time.json (make bench reports it).
+# thickness and speed (3 track rows each, on cached beds) run side by side, the slots split between them: one
+# after the other, each sweep would leave a slot idle while its last row runs (3 rows on 2 slots; with the
+# 2026-12-17 rows, 399 + 443 s one after the other against ~681 s side by side).
 STUDY_TARGETS := specimen beds resistance thickness speed loop report
 study: deps
-	@start=$$(date +%s); \
-	$(MAKE) --no-print-directory $(STUDY_TARGETS); \
+	@start=$$(date +%s); paired=; \
+	pair=0; case " $(STUDY_TARGETS) " in *" thickness "*) case " $(STUDY_TARGETS) " in *" speed "*) pair=$$(( $(JOBS) >= 2 ));; esac;; esac; \
+	for t in $(STUDY_TARGETS); do \
+	  if [ $$pair = 1 ] && { [ $$t = thickness ] || [ $$t = speed ]; }; then \
+	    [ -n "$$paired" ] && continue; paired="thickness speed"; \
+	    $(MAKE) --no-print-directory -j2 thickness speed THICKNESS_JOBS=$$(( ($(JOBS) + 1) / 2 )) SPEED_JOBS=$$(( $(JOBS) / 2 )); \
+	  else $(MAKE) --no-print-directory $$t; fi; \
+	done; \
 	$(PY) -c "import glob,json,sys; json.dump({'wall_time_s': float(sys.argv[1]), 'targets': sys.argv[2], \
+	    'side_by_side': sys.argv[4].split(), \
 	    'beds_loaded_from_cache': {p.split('/')[-2]: json.load(open(p))['from_cache'] for p in sorted(glob.glob('$(RESULTS)/bed/*/bed.json'))}, \
-	    'shipped_beds_used': not sys.argv[3]}, open('$(RESULTS)/study_wall_time.json', 'w'))" $$(( $$(date +%s) - start )) "$(STUDY_TARGETS)" "$(FRESH_BEDS)"
+	    'shipped_beds_used': not sys.argv[3]}, open('$(RESULTS)/study_wall_time.json', 'w'))" $$(( $$(date +%s) - start )) "$(STUDY_TARGETS)" "$(FRESH_BEDS)" "$$paired"
 	@echo "study done: see $(RESULTS)/ and report/index.html"
 
 # Four packings (seeds) at default resolution as parallel single-thread jobs; the
@@ -96,16 +106,19 @@ resistance-rate: deps shipped-beds
 	mv $(RESULTS)/resistance/rate_check.json.tmp $(RESULTS)/resistance/rate_check.json
 	@cat $(RESULTS)/resistance/rate_check.json
 
-# The sweeps run as parallel single-thread yade jobs; a failed row fails the target.
+# The sweeps run as parallel single-thread yade jobs; a failed row fails the target. make study runs the two
+# side by side, on THICKNESS_JOBS and SPEED_JOBS slots.
+THICKNESS_JOBS ?= $(JOBS)
+SPEED_JOBS ?= $(JOBS)
 thickness: deps shipped-beds
 	$(PY) -m lib.sweep yade_scripts/thickness.table yade_scripts/track.py --experiment thickness \
-	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'thickness'"
+	    --results $(RESULTS) --jobs $(THICKNESS_JOBS) --engine $(ENGINE) resolution="'default'" experiment="'thickness'"
 	$(PY) -m analysis summarize-thickness $(RESULTS)/thickness --runs t8cm t16cm t24cm \
 	    --out $(RESULTS)/thickness/summary.json
 
 speed: deps shipped-beds
 	$(PY) -m lib.sweep yade_scripts/speed.table yade_scripts/track.py --experiment speed \
-	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'speed'"
+	    --results $(RESULTS) --jobs $(SPEED_JOBS) --engine $(ENGINE) resolution="'default'" experiment="'speed'"
 	$(PY) -m analysis summarize-speed $(RESULTS)/speed --runs v80kmh v120kmh v160kmh \
 	    --out $(RESULTS)/speed/summary.json
 

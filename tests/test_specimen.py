@@ -71,9 +71,12 @@ def test_summary_agrees_with_series_and_files_are_complete(smoke_run):
         lines = head.stdout.splitlines()
         ours = head.returncode == 0 and os.path.realpath(lines[0]) == os.path.realpath(ROOT)
         commit = lines[1] if ours else None
+        # tracked files differ from that commit: git diff's exit status, asked another way than lib/results does
+        modified = (subprocess.run(["git", "-C", ROOT, "diff", "--quiet", "HEAD"]).returncode == 1) if ours else None
     except OSError:  # no git
-        commit = None
+        commit = modified = None
     assert params["provenance"]["commit"] == commit
+    assert params["provenance"]["modified"] is modified
 
 
 def test_same_seed_gives_the_same_summary(smoke_run, tmp_path):
