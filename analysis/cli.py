@@ -7,6 +7,7 @@ taking the parsed arguments and returning an exit status).
 import argparse
 import importlib
 import json
+import math
 import sys
 
 from analysis.io import AnalysisInputError
@@ -23,11 +24,24 @@ COMMAND_MODULES = (
 )
 
 
+def json_safe(value):
+    """``value`` with every non-finite float (NaN, inf) replaced by None, so that it is standard JSON (null)."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, float) or getattr(getattr(value, "dtype", None), "kind", "") == "f":
+        number = float(value)
+        return number if math.isfinite(number) else None
+    return value
+
+
 def print_result(result, as_json, stream=None):
-    """Print a result dict as JSON (``--json``) or as aligned ``key: value`` lines."""
+    """Print a result dict as JSON (``--json``; NaN and inf as null, which strict parsers accept) or as aligned
+    ``key: value`` lines."""
     stream = stream or sys.stdout
     if as_json:
-        json.dump(result, stream, indent=2, sort_keys=False, default=float)
+        json.dump(json_safe(result), stream, indent=2, sort_keys=False, default=float, allow_nan=False)
         stream.write("\n")
         return
     for key, value in result.items():

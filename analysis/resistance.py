@@ -343,6 +343,11 @@ def _rate_cli(args):
     from analysis.cli import print_result
 
     curves = [read_columns(path, ["displacement_mm", "resistance_kN"], min_rows=2) for path in (args.fast, args.slow)]
+    for path, (y, q) in zip((args.fast, args.slow), curves):
+        try:
+            _checked(y, q)
+        except AnalysisInputError as exc:  # name the file: both curves are checked alike
+            raise AnalysisInputError(f"{path}: {exc}") from None
     print_result(rate_equivalence(*curves[0], *curves[1], window_mm=args.window_mm), args.json)
     return 0
 

@@ -117,7 +117,8 @@ def compare_with_reference(ref_strain, ref_stress, strain, stress):
     -------
     dict
         r2_pre_peak, r2_post_peak, rmse_pre_peak_MPa, rmse_post_peak_MPa,
-        n_pre, n_post (reference points compared).
+        n_reference_pre, n_reference_post (reference points compared; the fit's
+        own ``n_pre``/``n_post`` count the fitted curve's points).
     """
     ref_strain, ref_stress = _checked(ref_strain, ref_stress)
     strain, stress = _checked(strain, stress)
@@ -135,7 +136,7 @@ def compare_with_reference(ref_strain, ref_stress, strain, stress):
             predicted = np.interp(ref_strain[sel], strain, stress)
             result[f"r2_{stage}"] = r_squared(ref_stress[sel], predicted)
             result[f"rmse_{stage}_MPa"] = float(np.sqrt(np.mean((ref_stress[sel] - predicted) ** 2)))
-        result[f"n_{stage.split('_')[0]}"] = int(sel.sum())
+        result[f"n_reference_{stage.split('_')[0]}"] = int(sel.sum())  # not n_pre/n_post: those count the fitted curve
     return result
 
 
@@ -153,9 +154,15 @@ def _cli(args):
     from analysis.cli import print_result
 
     strain, stress = read_columns(args.file, [args.strain_column, args.stress_column], min_rows=2)
-    result = fit_two_stage(strain, stress)
+    try:
+        result = fit_two_stage(strain, stress)
+    except AnalysisInputError as exc:
+        raise AnalysisInputError(f"{args.file}: {exc}") from None
     if args.reference:
         ref = read_columns(args.reference, [args.strain_column, args.stress_column], min_rows=2)
-        result.update(compare_with_reference(ref[0], ref[1], strain, stress))
+        try:
+            result.update(compare_with_reference(ref[0], ref[1], strain, stress))
+        except AnalysisInputError as exc:
+            raise AnalysisInputError(f"{args.file} against {args.reference}: {exc}") from None
     print_result(result, args.json)
     return 0

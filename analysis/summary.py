@@ -53,11 +53,12 @@ def register_cli(subparsers):
 def _cli(args):
     from analysis.cli import print_result
 
-    summaries = list(read_run_summaries(args.folder, args.runs).values())
-    missing = [k for k in args.keys if k not in summaries[0]]
-    if missing:
-        raise AnalysisInputError(f"no key {', '.join(missing)} in {args.folder}/{args.runs[0]}/summary.json")
-    result = {"runs": args.runs, **aggregate(summaries, args.keys)}
+    by_run = read_run_summaries(args.folder, args.runs)
+    for run, summary in by_run.items():
+        missing = [k for k in args.keys if k not in summary]
+        if missing:
+            raise AnalysisInputError(f"no key {', '.join(missing)} in {os.path.join(args.folder, run, 'summary.json')}")
+    result = {"runs": args.runs, **aggregate(list(by_run.values()), args.keys)}
     write_json(args.out, result)
     print_result(result, args.json)
     return 0

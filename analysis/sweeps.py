@@ -110,10 +110,7 @@ def _cli_speed(args):
     spectra = {}
     for run, s in summaries.items():
         series = pd.read_csv(os.path.join(args.folder, run, "series.csv"))
-        t, a = track.uniform_resample(series["time_s"].to_numpy(float),
-                                      series["ballast_acceleration_m_s2"].to_numpy(float))
-        freqs, amps = track.acceleration_spectrum(t, a, fmax_hz=5000.0)
-        spectra[s["speed_kmh"]] = (freqs, amps)
+        spectra[s["speed_kmh"]] = track.ballast_acceleration_spectrum(series, fmax_hz=5000.0)
     speed_spectra_figure(spectra, os.path.join(os.path.dirname(args.out), "speed_spectra.png"))
     print_result(result, args.json)
     return 0

@@ -10,6 +10,7 @@
   :func:`successive_reduction_ratios`).
 * Train-speed study (Sec. 3.4, Fig. 16): single-sided amplitude spectrum of
   the ballast acceleration in g and its peak (:func:`acceleration_spectrum`,
+  :func:`acceleration_spectrum_from_velocity` for a model's sampled velocity,
   :func:`spectral_peak`).
 
 Sign convention as in ``loads``: positive = upward, so the paper's velocity
@@ -282,41 +283,9 @@ def attenuation_ratios(peaks_by_layer):
 
 
 # --------------------------------------------------------------------------- spectra (Sec. 3.4, Fig. 16)
-def acceleration_spectrum(time_s, acceleration_m_s2, window="hann", detrend=True, pad_factor=4, fmax_hz=None):
-    """Single-sided amplitude spectrum of an acceleration record, in g.
-
-    The record is detrended (``detrend=True`` or ``"linear"``: least-squares
-    line removed; ``"constant"``: mean removed; ``False``: untouched),
-    multiplied by the window (:func:`scipy.signal.get_window`, DFT-periodic),
-    zero-padded to ``pad_factor`` times its length (finer frequency grid, so the
-    peak interpolation is accurate; the resolution is still ~1/duration) and
-    transformed with :func:`scipy.fft.rfft`. Amplitudes are scaled by
-    2 / sum(window) (1 / sum(window) at 0 Hz and Nyquist), which corrects for the
-    window's coherent gain: a sine of amplitude a (m/s^2) at any frequency gives
-    a peak of a / 9.80665 g (exactly on a bin, and within the scalloping loss of
-    the padded grid elsewhere; :func:`spectral_peak` interpolates it away).
-    The paper does not say how its Fig. 16 amplitudes are normalised.
-
-    Parameters
-    ----------
-    time_s : array_like
-        Time, s; uniformly sampled (within ``UNIFORM_RTOL``), else an error.
-    acceleration_m_s2 : array_like
-        Acceleration, m/s^2.
-    window : str or tuple
-        Window name for :func:`scipy.signal.get_window` (``"boxcar"`` for none).
-    detrend : bool or str
-    pad_factor : int
-        Zero-padding factor (>= 1).
-    fmax_hz : float, optional
-        Drop frequencies above this.
-
-    Returns
-    -------
-    frequencies_hz : numpy.ndarray
-    amplitude_g : numpy.ndarray
-    """
-    t, a = _checked_series(time_s, acceleration_m_s2, "acceleration")
+def _amplitude_spectrum(time_s, values, what, window, detrend, pad_factor, fmax_hz):
+    """Single-sided amplitude spectrum of a record, in the record's unit (see :func:`acceleration_spectrum`)."""
+    t, a = _checked_series(time_s, values, what)
     step, uniform = sample_step(t)
     if not uniform:
         dt = np.diff(t)
@@ -343,7 +312,81 @@ def acceleration_spectrum(time_s, acceleration_m_s2, window="hann", detrend=True
     if fmax_hz is not None:
         keep = freqs <= fmax_hz
         freqs, amp = freqs[keep], amp[keep]
+    return freqs, amp
+
+
+def acceleration_spectrum(time_s, acceleration_m_s2, window="hann", detrend=True, pad_factor=4, fmax_hz=None):
+    """Single-sided amplitude spectrum of an acceleration record, in g.
+
+    The record is detrended (``detrend=True`` or ``"linear"``: least-squares
+    line removed; ``"constant"``: mean removed; ``False``: untouched),
+    multiplied by the window (:func:`scipy.signal.get_window`, DFT-periodic),
+    zero-padded to ``pad_factor`` times its length (finer frequency grid, so the
+    peak interpolation is accurate; the resolution is still ~1/duration) and
+    transformed with :func:`scipy.fft.rfft`. Amplitudes are scaled by
+    2 / sum(window) (1 / sum(window) at 0 Hz and Nyquist), which corrects for the
+    window's coherent gain: a sine of amplitude a (m/s^2) at any frequency gives
+    a peak of a / 9.80665 g (exactly on a bin, and within the scalloping loss of
+    the padded grid elsewhere; :func:`spectral_peak` interpolates it away).
+    The paper does not say how its Fig. 16 amplitudes are normalised.
+
+    For a model's record, where the acceleration is a finite difference of a
+    sampled velocity, use :func:`acceleration_spectrum_from_velocity`: the
+    difference loses amplitude at high frequency.
+
+    Parameters
+    ----------
+    time_s : array_like
+        Time, s; uniformly sampled (within ``UNIFORM_RTOL``), else an error.
+    acceleration_m_s2 : array_like
+        Acceleration, m/s^2.
+    window : str or tuple
+        Window name for :func:`scipy.signal.get_window` (``"boxcar"`` for none).
+    detrend : bool or str
+    pad_factor : int
+        Zero-padding factor (>= 1).
+    fmax_hz : float, optional
+        Drop frequencies above this.
+
+    Returns
+    -------
+    frequencies_hz : numpy.ndarray
+    amplitude_g : numpy.ndarray
+    """
+    freqs, amp = _amplitude_spectrum(time_s, acceleration_m_s2, "acceleration", window, detrend, pad_factor, fmax_hz)
     return freqs, amp / G0_M_S2
+
+
+def acceleration_spectrum_from_velocity(time_s, velocity_m_s, window="hann", detrend=True, pad_factor=4,
+                                        fmax_hz=None):
+    """Single-sided amplitude spectrum of the acceleration, in g, from a sampled velocity: |A(f)| = 2 pi f |V(f)|.
+
+    A central difference of velocity samples taken every dt passes a sine of
+    frequency f with the gain sin(2 pi f dt) / (2 pi f dt): at dt = 1e-4 s it
+    reports 0.95 of the amplitude at 800 Hz, 0.45 at 3.2 kHz and 0 at the
+    Nyquist frequency, 5 kHz. Differentiating in the frequency domain is exact
+    up to Nyquist. The window is applied to the velocity; that differs from
+    windowing the acceleration by the window's own slope, a relative error of
+    about 1 / (2 pi f T) for a record of duration T (< 0.1 % above 700 Hz for
+    T = 0.25 s). Detrending, window, padding and scaling as in
+    :func:`acceleration_spectrum`.
+
+    Parameters
+    ----------
+    time_s : array_like
+        Time, s; uniformly sampled.
+    velocity_m_s : array_like
+        Velocity, m/s.
+    window, detrend, pad_factor, fmax_hz
+        As in :func:`acceleration_spectrum`.
+
+    Returns
+    -------
+    frequencies_hz : numpy.ndarray
+    amplitude_g : numpy.ndarray
+    """
+    freqs, amp = _amplitude_spectrum(time_s, velocity_m_s, "velocity", window, detrend, pad_factor, fmax_hz)
+    return freqs, 2.0 * np.pi * freqs * amp / G0_M_S2
 
 
 def spectral_peak(freqs, amps, fmin_hz=None, fmax_hz=None):
@@ -447,13 +490,22 @@ def uniform_resample(time_s, values):
     return grid, interpolate.interp1d(t, v)(grid)
 
 
+def ballast_acceleration_spectrum(series, fmax_hz=5000.0):
+    """The ballast acceleration spectrum of a track run (Figure 16), in g, from its sampled velocity.
+
+    From ``ballast_velocity_m_s`` (:func:`acceleration_spectrum_from_velocity`), not from the
+    finite-difference ``ballast_acceleration_m_s2`` column, which loses amplitude at high frequency.
+    """
+    t, v = uniform_resample(series["time_s"].to_numpy(float), series["ballast_velocity_m_s"].to_numpy(float))
+    return acceleration_spectrum_from_velocity(t, v, fmax_hz=fmax_hz)
+
+
 def ballast_spectrum_peak(series, fmin_hz=20.0, fmax_hz=5000.0):
     """Peak of the ballast acceleration spectrum of a track run (Figure 16): frequency (Hz) and amplitude (g).
 
     ``fmin_hz`` leaves out the quasi-static sleeper-passing content below it.
     """
-    t, a = uniform_resample(series["time_s"].to_numpy(float), series["ballast_acceleration_m_s2"].to_numpy(float))
-    freqs, amps = acceleration_spectrum(t, a, fmax_hz=fmax_hz)
+    freqs, amps = ballast_acceleration_spectrum(series, fmax_hz=fmax_hz)
     peak = spectral_peak(freqs, amps, fmin_hz=fmin_hz, fmax_hz=fmax_hz)
     return {"peak_frequency_hz": peak["peak_frequency_hz"], "peak_acceleration_g": peak["peak_amplitude_g"]}
 
@@ -475,6 +527,9 @@ def register_cli(subparsers):
     spec.add_argument("file", help="CSV with a header row")
     spec.add_argument("--time-column", default="time_s")
     spec.add_argument("--acceleration-column", default="acceleration_m_s2")
+    spec.add_argument("--velocity-column", help="take the spectrum from this velocity column (m/s), as 2*pi*f*|V(f)|, "
+                                                "instead of an acceleration column: exact up to Nyquist, where a "
+                                                "finite-difference acceleration loses amplitude")
     spec.add_argument("--window", default="hann", help="scipy.signal.get_window name (default hann)")
     spec.add_argument("--fmin", type=float, help="ignore peaks below this frequency, Hz (default: > 0 Hz)")
     spec.add_argument("--fmax", type=float, default=5000.0, help="highest frequency kept, Hz (default 5000)")
@@ -502,9 +557,11 @@ def _cli_spectrum(args):
     from analysis import io
     from analysis.cli import print_result
 
-    t, a = read_columns(args.file, [args.time_column, args.acceleration_column], min_rows=1)
+    column = args.velocity_column or args.acceleration_column
+    t, a = read_columns(args.file, [args.time_column, column], min_rows=1)
+    spectrum = acceleration_spectrum_from_velocity if args.velocity_column else acceleration_spectrum
     try:
-        freqs, amps = acceleration_spectrum(t, a, window=args.window, fmax_hz=args.fmax)
+        freqs, amps = spectrum(t, a, window=args.window, fmax_hz=args.fmax)
         peak = spectral_peak(freqs, amps, fmin_hz=args.fmin)
     except AnalysisInputError as exc:
         raise AnalysisInputError(f"{args.file}: {exc}") from None
@@ -518,6 +575,7 @@ def _cli_spectrum(args):
         "resolution_hz": 1.0 / (len(t) * step),
         "window": args.window,
         "fmax_hz": args.fmax,
+        "from": f"velocity column {column} (2*pi*f*|V|)" if args.velocity_column else f"acceleration column {column}",
     }
     if args.out:
         io.write_csv(args.out, pd.DataFrame({"frequency_hz": freqs, "amplitude_g": amps}))
@@ -525,7 +583,7 @@ def _cli_spectrum(args):
     if args.plot:
         from analysis.figures import spectrum_figure
 
-        spectrum_figure(freqs, amps, peak, args.plot, title=f"spectrum of {args.acceleration_column}")
+        spectrum_figure(freqs, amps, peak, args.plot, title=f"acceleration spectrum from {column}")
         result["plot"] = args.plot
     print_result(result, args.json)
     return 0

@@ -28,17 +28,46 @@ def _owner(body):
     return O.bodies[body.clumpId] if body.isClumpMember else body
 
 
+LOCAL_HALF_WIDTH_M = 0.3  # the layers' bounds are taken from the particles within this distance of the sleeper's axis
+
+
+def _local_extent(ids, x, half_width=LOCAL_HALF_WIDTH_M):
+    """Lowest and highest sphere surface (m) of the bodies ``ids`` (clumps: their members) near the line x."""
+    low, high = math.inf, -math.inf
+    for i in ids:
+        body = O.bodies[i]
+        members = body.shape.members.keys() if body.isClump else [i]
+        for m in members:
+            sphere = O.bodies[m]
+            px, py = sphere.state.pos[0], sphere.state.pos[1]
+            if abs(px - x) <= half_width:
+                low, high = min(low, py - sphere.shape.radius), max(high, py + sphere.shape.radius)
+    return low, high
+
+
+def layer_spans(model, x):
+    """Bottom and top (m) of the ballast, asphalt layer and subgrade under the line x, from the particles as they are.
+
+    Not from the bed's design levels (``model["levels"]``): the layers settle (the default subgrade from 0.483 to
+    0.446 m), and a circle placed on the design levels sat partly outside its layer.
+    """
+    sleeper = O.bodies[model["middle_sleeper"]]
+    sleeper_bottom = min(O.bodies[m].state.pos[1] - O.bodies[m].shape.radius for m in sleeper.shape.members.keys())
+    subgrade = _local_extent(model["ids"]["subgrade"], x)
+    asphalt = _local_extent(model["ids"]["asphalt"], x)
+    return {"ballast": (asphalt[1], sleeper_bottom), "asphalt": asphalt, "subgrade": subgrade}
+
+
 def track_regions(model, radius_m):
     """Regions under the middle sleeper; returns {layer: {centre, radius_m, ids, contact_ids, ...}}.
 
-    A circle's radius is at most 0.45 of its layer's thickness, so that it stays inside the layer.
+    Each circle sits in the middle of its layer as the particles are at the start (:func:`layer_spans`); its
+    radius is at most 0.45 of that layer's thickness, so that it stays inside the layer (``radius_m`` in the
+    region says what it is: the 8 cm asphalt layer holds a circle of ~0.04 m).
     """
-    lv = model["levels"]
     sleeper = O.bodies[model["middle_sleeper"]]
     x = sleeper.state.pos[0]
-    spans = {"ballast": (lv["asphalt_top"], lv["sleeper_bottom"]),
-             "asphalt": (lv["subgrade_top"], lv["asphalt_top"]),
-             "subgrade": (0.0, lv["subgrade_top"])}
+    spans = layer_spans(model, x)
     regions = {"sleeper": {"ids": [sleeper.id], "members": list(sleeper.shape.members.keys()),
                            "y0": sleeper.state.pos[1], "base_width_m": bed.SLEEPER_BOTTOM_WIDTH_M}}
     for layer, (low, high) in spans.items():
@@ -52,6 +81,7 @@ def track_regions(model, radius_m):
                 and np.hypot(*(np.array(b.state.pos)[:2] - centre)) < reach]
         mass = np.array([O.bodies[i].state.mass for i in ids])
         regions[layer] = {"centre": centre, "radius_m": r, "ids": ids, "near": near, "mass": mass,
+                          "span_m": (float(low), float(high)),
                           "y0": np.array([O.bodies[i].state.pos[1] for i in ids])}
     thickness = model["thickness_m"]
     for region in regions.values():
@@ -115,7 +145,12 @@ def sample_regions(regions):
 
 
 def with_accelerations(series, layers):
-    """Add ``<layer>_acceleration_m_s2`` columns: central difference of the sampled velocity."""
+    """Add ``<layer>_acceleration_m_s2`` columns: central difference of the sampled velocity.
+
+    For the record only: the difference loses amplitude at high frequency (gain sin(w dt) / (w dt), 0.45 at
+    3.2 kHz for a 1e-4 s sampling), so spectra are taken from the velocity
+    (analysis.track.acceleration_spectrum_from_velocity).
+    """
     # the first sample may repeat the start time (sampler fired on the start step)
     out = series.drop_duplicates(subset="time_s", keep="last").reset_index(drop=True)
     t = out["time_s"].to_numpy()

@@ -40,6 +40,14 @@ def check_region(bodies, lower, upper):
         )
 
 
+def bed_region(model, through_wall_m=0.01, above_m=1.0):
+    """The box ((x0, y0), (x1, y1)) that every free body of a bed must stay in: the walls' faces (x = 0, x = length,
+    y = 0) moved out by ``through_wall_m``, where no centre can be unless its particle passed through a wall, and
+    ``above_m`` over the ballast top (a particle thrown that high is a blow-up)."""
+    return ((-through_wall_m, -through_wall_m),
+            (model["length_m"] + through_wall_m, model["levels"]["ballast_top"] + above_m))
+
+
 def check_finite(row):
     bad = [k for k, v in row.items() if isinstance(v, float) and not math.isfinite(v)]
     if bad:

@@ -127,6 +127,51 @@ def test_spectrum_of_two_tones_finds_the_larger():
     assert low["peak_frequency_hz"] == pytest.approx(1089.3, rel=0.01)
 
 
+@pytest.mark.parametrize("amp_g, freq", [(15.21, 1089.3), (17.71, 2669.0), (24.57, 3188.0), (5.0, 4500.0)])
+def test_spectrum_from_a_sampled_velocity_is_exact_where_a_finite_difference_is_not(amp_g, freq):
+    # the track monitors' sampling: 1e-4 s (Nyquist 5 kHz), a 0.25 s record
+    fs, duration = 1.0e4, 0.25
+    t = np.arange(int(round(duration * fs))) / fs
+    a0 = amp_g * G0
+    v = -a0 / (2 * np.pi * freq) * np.cos(2 * np.pi * freq * t + 0.3)   # dv/dt = a0 sin(2 pi f t + 0.3)
+    peak = tr.spectral_peak(*tr.acceleration_spectrum_from_velocity(t, v), fmin_hz=20.0)
+    assert peak["peak_amplitude_g"] == pytest.approx(amp_g, rel=0.01)
+    assert peak["peak_frequency_hz"] == pytest.approx(freq, rel=0.002)
+    # the central difference of the same samples reports sin(w dt) / (w dt) of the amplitude
+    gain = np.sin(2 * np.pi * freq / fs) / (2 * np.pi * freq / fs)
+    differenced = tr.spectral_peak(*tr.acceleration_spectrum(t, np.gradient(v, t)), fmin_hz=20.0)
+    assert differenced["peak_amplitude_g"] == pytest.approx(gain * amp_g, rel=0.02)
+
+
+def test_a_tone_lost_to_the_finite_difference_is_found_from_the_velocity():
+    # 10 g at 1089 Hz and 12 g at 3188 Hz: the difference halves the higher tone and picks the lower one
+    fs = 1.0e4
+    t = np.arange(2500) / fs
+    v = sum(-a * G0 / (2 * np.pi * f) * np.cos(2 * np.pi * f * t) for a, f in ((10.0, 1089.0), (12.0, 3188.0)))
+    series = pd.DataFrame({"time_s": t, "ballast_velocity_m_s": v, "ballast_acceleration_m_s2": np.gradient(v, t)})
+    peak = tr.ballast_spectrum_peak(series)
+    assert peak["peak_frequency_hz"] == pytest.approx(3188.0, rel=0.002)
+    assert peak["peak_acceleration_g"] == pytest.approx(12.0, rel=0.01)
+    differenced = tr.spectral_peak(*tr.acceleration_spectrum(t, series["ballast_acceleration_m_s2"]), fmin_hz=20.0)
+    assert differenced["peak_frequency_hz"] == pytest.approx(1089.0, rel=0.002)
+
+
+def test_cli_spectrum_from_a_velocity_column(tmp_path):
+    fs = 1.0e4
+    t = np.arange(2500) / fs
+    path = tmp_path / "v.csv"
+    pd.DataFrame({"time_s": t, "ballast_velocity_m_s": -3.0 * G0 / (2 * np.pi * 2669.0) * np.cos(2 * np.pi * 2669.0 * t)}
+                 ).to_csv(path, index=False)
+    out = _run("spectrum", str(path), "--velocity-column", "ballast_velocity_m_s", "--fmin", "20", "--json")
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert result["peak_amplitude_g"] == pytest.approx(3.0, rel=0.01)
+    assert result["peak_frequency_hz"] == pytest.approx(2669.0, rel=0.002)
+    assert "velocity" in result["from"]
+    out = _run("spectrum", str(path), "--velocity-column", "v_ballast")
+    assert out.returncode == 2 and "v_ballast" in out.stderr
+
+
 def test_spectrum_rejects_uneven_or_nan_input():
     t, a = tone_record([(1.0, 1000.0, 0.0)])
     t_uneven = t.copy()

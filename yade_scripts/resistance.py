@@ -200,14 +200,12 @@ def progress_of(row):
 
 
 loop_start = time.time()
-margin = 1.0
 try:
     rows = runner.run_sampled(
         sample, finished, sample_steps,
         max_steps=O.iter + int(3 * p["max_displacement_mm"] * 1e-3 / (p["push_speed_m_s"] * O.dt)) + 1000,
         progress=runner.Progress("resistance"), progress_of=progress_of,
-        region=((-margin, -margin), (model["length_m"] + margin, model["levels"]["ballast_top"] + margin),
-                runner.free_bodies()))
+        region=(*runner.bed_region(model), runner.free_bodies()))
 except runner.BlowUp as exc:
     print(f"resistance: simulation failed: {exc}", file=sys.stderr)
     sys.exit(3)

@@ -208,13 +208,11 @@ def progress_of(row):
 
 
 loop_start = time.time()
-margin = 1.0
 try:
     rows = runner.run_sampled(
         sample, finished, sample_steps, max_steps=O.iter + int(2 * duration / O.dt) + 1000,
         progress=runner.Progress("track"), progress_of=progress_of,
-        region=((-margin, -margin), (model["length_m"] + margin, model["levels"]["ballast_top"] + margin),
-                runner.free_bodies()))
+        region=(*runner.bed_region(model), runner.free_bodies()))
 except runner.BlowUp as exc:
     print(f"track: simulation failed: {exc}", file=sys.stderr)
     sys.exit(3)
@@ -230,11 +228,17 @@ summary = {
     "peak_load_kN": float(np.min(load_kN)), "load_length_m": p["load_length_m"],
     "layers": track_analysis.layer_summary(series, monitors.LAYERS,
                                            frequency_hz=p["frequency_hz"] if p["load"] == "eq2" else None),
-    "monitor_radius_m": p["monitor_radius_m"], "monitor_particles": {k: len(v["ids"]) for k, v in regions.items()},
+    "monitor_radius_m": p["monitor_radius_m"],
+    "monitor_radii_m": {k: v["radius_m"] for k, v in regions.items() if "radius_m" in v},
+    "monitor_centres_y_m": {k: float(v["centre"][1]) for k, v in regions.items() if "centre" in v},
+    "layer_spans_m": {k: v["span_m"] for k, v in regions.items() if "span_m" in v},
+    "monitor_particles": {k: len(v["ids"]) for k, v in regions.items()},
     "n_ballast": model["n_ballast"], "n_asphalt": model["n_asphalt"], "n_subgrade": model["n_subgrade"],
     "n_sleepers": model["n_sleepers"], "thickness_m": model["thickness_m"], "settled_from_cache": model["from_cache"],
     "ballast_viscous_damping": viscous, "local_damping": p["local_damping"],
-    "dt_s": O.dt, "dt_over_critical": p["dt_safety"], "sample_period_s": sample_steps * O.dt,
+    # the stepper's dt_safety x critical, times the 0.9 margin; the dashpots' factor sqrt(1 + xi^2) - xi is the
+    # critical step's own reduction under damping, so against the damped critical step the ratio is this:
+    "dt_s": O.dt, "dt_over_critical": 0.9 * p["dt_safety"], "sample_period_s": sample_steps * O.dt,
     "steps": int(rows[-1]["iteration"] - rows[0]["iteration"]), "build_time_s": build_time, "loop_time_s": loop_time,
     "wall_time_s": time.time() - wall_start,
     "particle_steps_per_s": (model["n_ballast"] + model["n_asphalt"] + model["n_subgrade"] + model["n_sleepers"])
