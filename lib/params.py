@@ -104,6 +104,9 @@ def run_name(explicit, tags, fallback):
     return fallback
 
 
+STRICTLY_POSITIVE_CALIBRATION_WORDS = ("modulus", "young", "density", "thickness", "mass")
+
+
 def load_calibration(path, name, root, overrides=None):
     """Calibrated values from a JSON file (keys starting with ``_`` are records, not values).
 
@@ -133,4 +136,7 @@ def load_calibration(path, name, root, overrides=None):
     for key, value in values.items():
         require(isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value >= 0,
                 f"{name}:{key}", f"must be a finite number >= 0, got {value!r}")
+        # a modulus, density, thickness or mass of zero is no material (and divides by zero further on)
+        if any(word in key for word in STRICTLY_POSITIVE_CALIBRATION_WORDS):
+            require(value > 0, f"{name}:{key}", f"must be > 0, got {value!r}")
     return values

@@ -142,6 +142,7 @@ def test_track_bad_load_file_stops_before_simulation(tmp_path):
     ("yade_scripts/track.py", "ballast_viscous_damping=1.5", "ballast_viscous_damping"),
     ("yade_scripts/resistance.py", "calibration_overrides={'ballast_friction': 1.5}", "ballast_friction"),
     ("yade_scripts/resistance.py", "sleeper_uplift_stiffness_kN_mm=-1", "sleeper_uplift_stiffness_kN_mm"),
+    ("yade_scripts/track.py", "calibration_overrides={'out_of_plane_thickness_m': 0}", "out_of_plane_thickness_m"),
 ])
 def test_switch_out_of_its_physical_range_stops_before_simulation(tmp_path, script, arg, name):
     out = run_yade(script, "resolution=smoke", f"results_dir={tmp_path}", f"cache_dir={tmp_path / 'cache'}", arg)

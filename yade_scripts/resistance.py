@@ -51,6 +51,7 @@ Run:   yade -n -x yade_scripts/resistance.py [name=value ...]
 Writes results/resistance/<run>/{series.csv, params.json, summary.json, resistance.png[, vtk/]}.
 """
 import os
+import shutil
 import sys
 import time
 
@@ -208,13 +209,21 @@ try:
         region=(*runner.bed_region(model), runner.free_bodies()))
 except runner.BlowUp as exc:
     print(f"resistance: simulation failed: {exc}", file=sys.stderr)
+    if vtk_dir:
+        shutil.rmtree(vtk_dir, ignore_errors=True)  # a failed run leaves no results behind
     sys.exit(3)
 loop_time = time.time() - loop_start
 
 series = pd.DataFrame(rows)
 insitu = pd.read_csv(os.path.join(results.repo_root(), "calibration/resistance/insitu_curve.csv"))
 fitted = series[series["displacement_mm"] > 0]
-fit = fit_eq1.fit_resistance(fitted["displacement_mm"], fitted["resistance_kN"])
+try:
+    fit = fit_eq1.fit_resistance(fitted["displacement_mm"], fitted["resistance_kN"])
+except fit_eq1.AnalysisInputError as exc:
+    print(f"resistance: the resistance curve cannot be fitted with Eq. 1: {exc}", file=sys.stderr)
+    if vtk_dir:
+        shutil.rmtree(vtk_dir, ignore_errors=True)
+    sys.exit(3)
 versus = fit_eq1.compare_with_reference(insitu["displacement_mm"], insitu["resistance_kN"],
                                         series["displacement_mm"], series["resistance_kN"])
 summary = {
@@ -224,7 +233,9 @@ summary = {
     "r2_vs_measured": versus["r2_vs_measured"], "rmse_vs_measured_kN": versus["rmse_vs_measured_kN"],
     "correlation_vs_measured": versus["correlation_vs_measured"], "ballast_friction": model["ballast_friction"],
     "peak_resistance_kN": float(series["resistance_kN"].max()),
-    "resistance_at_2mm_kN": float(np.interp(2.0, series["displacement_mm"], series["resistance_kN"])),
+    # NaN, not the last value, when the push stopped short of 2 mm
+    "resistance_at_2mm_kN": (float(np.interp(2.0, series["displacement_mm"], series["resistance_kN"]))
+                             if series["displacement_mm"].max() >= 2.0 else float("nan")),
     "n_ballast": model["n_ballast"], "n_ballast_disks": model["n_ballast_disks"], "n_asphalt": model["n_asphalt"],
     "n_subgrade": model["n_subgrade"], "n_sleepers": model["n_sleepers"], "asphalt_bonds": model["asphalt_bonds"],
     "thickness_m": model["thickness_m"], "settled_from_cache": model["from_cache"],
