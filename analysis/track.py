@@ -113,7 +113,9 @@ def fit_velocity(time_s, velocity_m_s, frequency_guess=None, with_phase=False):
         Starting frequency, Hz; default the peak of the zero-padded spectrum
         (:func:`dominant_frequency`).
     with_phase : bool
-        Fit a time shift t0 as well (bounded to +- half a period).
+        Fit a time shift t0 as well: started from 8 shifts across one period of the
+        starting frequency, bounded to +- 0.75 of it (the model is periodic, so
+        any shift is one of these modulo a period).
 
     Returns
     -------
@@ -531,7 +533,8 @@ def register_cli(subparsers):
                                                 "instead of an acceleration column: exact up to Nyquist, where a "
                                                 "finite-difference acceleration loses amplitude")
     spec.add_argument("--window", default="hann", help="scipy.signal.get_window name (default hann)")
-    spec.add_argument("--fmin", type=float, help="ignore peaks below this frequency, Hz (default: > 0 Hz)")
+    spec.add_argument("--fmin", type=float, help="ignore peaks below this frequency, Hz (default: > 0 Hz; the "
+                                                 "speed study uses 20 Hz, above the sleeper-passing content)")
     spec.add_argument("--fmax", type=float, default=5000.0, help="highest frequency kept, Hz (default 5000)")
     spec.add_argument("--out", help="write the spectrum (frequency_hz, amplitude_g) to this CSV")
     spec.add_argument("--plot", help="write a figure of the spectrum to this PNG")
