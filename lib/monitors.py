@@ -42,6 +42,8 @@ def _local_extent(ids, x, half_width=LOCAL_HALF_WIDTH_M):
             px, py = sphere.state.pos[0], sphere.state.pos[1]
             if abs(px - x) <= half_width:
                 low, high = min(low, py - sphere.shape.radius), max(high, py + sphere.shape.radius)
+    if not math.isfinite(low):
+        raise RuntimeError(f"monitors: no particle of the layer lies within {half_width} m of x = {x:.3f} m")
     return low, high
 
 
