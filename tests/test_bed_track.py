@@ -127,6 +127,20 @@ def test_track_velocity_amplitude_falls_with_depth(smoke_track):
     assert all(a > b for a, b in zip(peaks, peaks[1:])), f"peak |v| sleeper -> subgrade: {peaks}"
 
 
+def test_measurement_circles_sit_inside_their_settled_layers(smoke_track):
+    summary = json.loads((smoke_track["root"] / "track" / "t" / "summary.json").read_text())
+    spans, radii, centres = summary["layer_spans_m"], summary["monitor_radii_m"], summary["monitor_centres_y_m"]
+    # the layers as the particles are: stacked without a gap, the subgrade on the bottom wall's face (y = 0)
+    assert spans["subgrade"][0] == pytest.approx(0.0, abs=2e-3)
+    assert spans["ballast"][0] == spans["asphalt"][1] and spans["asphalt"][0] < spans["subgrade"][1]
+    for layer in ("ballast", "asphalt", "subgrade"):
+        low, high = spans[layer]
+        assert centres[layer] == pytest.approx(0.5 * (low + high))
+        assert radii[layer] <= min(summary["monitor_radius_m"], 0.45 * (high - low)) + 1e-12
+        assert low < centres[layer] - radii[layer] and centres[layer] + radii[layer] < high, f"{layer} circle inside"
+        assert summary["monitor_particles"][layer] > 0
+
+
 def test_track_bad_load_file_stops_before_simulation(tmp_path):
     bad = tmp_path / "bad.txt"
     bad.write_text("time_s,force_kN\n0,1\n0,2\n")
