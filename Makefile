@@ -38,14 +38,16 @@ help:
 	@echo "make smoke-bed-fixture   settle the tests' smoke bed again (after a change to the bed builder) into tests/fixtures/smoke_bed"
 	@echo "make deps                install Debian's yade and python packages if missing (needs root)"
 
-# Installs only what is missing; on a machine that has everything it is a no-op.
+# Installs only what is missing; on a machine that has everything it is a no-op. A second make started while
+# the first is installing waits for dpkg's lock (up to 10 min) instead of failing on it.
+APT := apt-get -o DPkg::Lock::Timeout=600
 deps:
 	@missing=$$(for p in $(DEBS); do dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q 'install ok installed' || echo $$p; done); \
 	if [ -n "$$missing" ]; then \
 	  echo "installing:" $$missing; \
 	  if [ "$$(id -u)" != 0 ]; then echo "error: need root to apt-get install $$missing" >&2; exit 1; fi; \
-	  apt-get update -qq; \
-	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
+	  $(APT) update -qq; \
+	  DEBIAN_FRONTEND=noninteractive $(APT) install -y -qq $$missing >/dev/null; \
 	fi
 
 # The suite runs on JOBS workers (pytest-xdist), one test module per worker at a time, so that a
