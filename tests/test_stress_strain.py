@@ -84,3 +84,13 @@ def test_lab_curve_matches_the_published_fit():
     assert lab["stress_MPa"].iloc[-1] == pytest.approx(0.5 * 5.37, rel=1e-6)
     shipped = pd.read_csv(f"{ROOT}/calibration/specimen/lab_curve.csv")
     np.testing.assert_allclose(shipped["stress_MPa"], lab["stress_MPa"], rtol=1e-6, atol=1e-9)
+
+
+def test_calibration_targets_the_lab_curves_own_secant_modulus():
+    # the lab growth segment is Table 1's 88195 kPa per unit strain (the ε² and ε³ terms are < 0.01 % of it), so
+    # its secant at half the peak is that modulus; the nearest grid point gave 89.5 MPa
+    from calibration.specimen.calibrate import lab_targets
+
+    targets = lab_targets()
+    assert targets["peak_stress_MPa"] == pytest.approx(5.37, abs=1e-6)
+    assert targets["secant_modulus_at_half_peak_MPa"] == pytest.approx(88.195, rel=1e-4)

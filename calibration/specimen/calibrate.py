@@ -29,6 +29,8 @@ import sys
 import tempfile
 import time
 
+import numpy as np
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, ROOT)
@@ -46,7 +48,9 @@ def lab_targets():
     curve = lab_curve.lab_curve()
     pre = curve[curve["stage"] == "pre_peak"]
     peak = float(curve["stress_MPa"].max())
-    half_strain = float(pre["strain"].iloc[(pre["stress_MPa"] - 0.5 * peak).abs().argmin()])
+    # interpolated on the growth segment, as yade_scripts/specimen.py measures the model's (the nearest grid point,
+    # used until 2026-12-17, put the target at 89.5 MPa instead of 88.2)
+    half_strain = float(np.interp(0.5 * peak, np.maximum.accumulate(pre["stress_MPa"].to_numpy()), pre["strain"].to_numpy()))
     return {"peak_stress_MPa": peak, "secant_modulus_at_half_peak_MPa": 0.5 * peak / half_strain}
 
 
