@@ -41,7 +41,9 @@ def thickness_summary(summaries):
     reductions = {}
     for layer in LAYERS:
         reductions[layer] = {}
-        for key in ("peak_displacement_mm", "peak_stress_MPa"):
+        # peak stress includes the stress at rest, which a circle reads 2-3x the layer's mean (the force network,
+        # bed.json static_stress_check); the dynamic stress (peak minus start) is the paper's "dynamic stress"
+        for key in ("peak_displacement_mm", "peak_stress_MPa", "dynamic_stress_MPa"):
             values = {n: by[n][layer][key] for n in names}
             try:
                 reductions[layer][key] = track.successive_reduction_ratios(values)

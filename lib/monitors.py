@@ -77,10 +77,7 @@ def track_regions(model, radius_m):
         centre = np.array([x, 0.5 * (low + high)])
         owners = set(model["ids"][layer])
         ids = [i for i in owners if np.hypot(*(np.array(O.bodies[i].state.pos)[:2] - centre)) < r]
-        # particles whose contacts may fall in the circle: any member/sphere within reach of it
-        reach = r + 0.1
-        near = [b.id for b in O.bodies if b.shape is not None and not b.isClump
-                and np.hypot(*(np.array(b.state.pos)[:2] - centre)) < reach]
+        near = _near(centre, r)
         mass = np.array([O.bodies[i].state.mass for i in ids])
         regions[layer] = {"centre": centre, "radius_m": r, "ids": ids, "near": near, "mass": mass,
                           "span_m": (float(low), float(high)),
@@ -89,6 +86,20 @@ def track_regions(model, radius_m):
     for region in regions.values():
         region["thickness_m"] = thickness
     return regions
+
+
+def _near(centre, radius_m):
+    """Spheres (clump members included) whose contacts may fall in the circle: within reach of it."""
+    reach = radius_m + 0.1
+    return [b.id for b in O.bodies if b.shape is not None and not b.isClump
+            and np.hypot(*(np.array(b.state.pos)[:2] - centre)) < reach]
+
+
+def _yy_dipole(inter):
+    """f_y l_y of one contact (N m): f the force on id2, l the branch vector from id1's centre to id2's."""
+    f = inter.phys.normalForce + inter.phys.shearForce  # on id2
+    branch = _owner(O.bodies[inter.id2]).state.pos - _owner(O.bodies[inter.id1]).state.pos
+    return f[1] * branch[1]
 
 
 def circle_stress_yy(region):
@@ -105,10 +116,61 @@ def circle_stress_yy(region):
             cp = inter.geom.contactPoint
             if (cp[0] - cx) ** 2 + (cp[1] - cy) ** 2 > r2:
                 continue
-            f = inter.phys.normalForce + inter.phys.shearForce  # on id2
-            branch = _owner(O.bodies[inter.id2]).state.pos - _owner(O.bodies[inter.id1]).state.pos
-            total += f[1] * branch[1]
+            total += _yy_dipole(inter)
     return total / (math.pi * r2 * region["thickness_m"])
+
+
+def box_stress_yy(x0, x1, y0, y1, thickness_m):
+    """Vertical stress (Pa, compressive positive) over the box [x0, x1] x [y0, y1]: the circles' sum, same rule."""
+    total = 0.0
+    for inter in O.interactions:
+        if inter.isReal:
+            cp = inter.geom.contactPoint
+            if x0 <= cp[0] <= x1 and y0 <= cp[1] <= y1:
+                total += _yy_dipole(inter)
+    return total / ((x1 - x0) * (y1 - y0) * thickness_m)
+
+
+def weight_over_plan(y, length_m, thickness_m, gravity_m_s2):
+    """Weight (Pa) of every free body whose centre is above the height y, over the bed's plan (length x t)."""
+    weight = sum(b.state.mass for b in O.bodies
+                 if b.dynamic and (b.isClump or (b.shape is not None and not b.isClumpMember)) and b.state.pos[1] > y)
+    return weight * abs(gravity_m_s2) / (length_m * thickness_m)
+
+
+def static_stress_check(model, radius_m, gravity_m_s2, n_circles=13, band_fraction=0.8):
+    """The stress measurement checked against statics on a bed at rest, per layer (kPa).
+
+    - ``strip_stress_kPa``: the circles' Love-Weber sum over a full-width band of ``band_fraction`` of the
+      layer's thickness (at the middle sleeper's axis), centred in the layer. Between frictionless end walls,
+      equilibrium makes the mean vertical stress across the width equal to the weight above, so it must match
+      ``overburden_kPa`` (the weight above, averaged over the band's heights), within the discreteness of a band
+      only a few particles deep: a check of the forces, branch vectors, volume and units the circles use.
+    - ``circle_stress_kPa``: circles of the track's radius (``track_regions``) at ``n_circles`` points along the
+      bed at the band's centre height (``circle_x_m``), and ``middle_circle_kPa``, the track's own circle under
+      the middle sleeper: how far one circle's reading strays from the layer's mean at rest (the force network).
+    """
+    t, length = model["thickness_m"], model["length_m"]
+    regions = track_regions(model, radius_m)
+    out = {}
+    for layer in LAYERS[1:]:
+        low, high = regions[layer]["span_m"]
+        centre_y = 0.5 * (low + high)
+        half = 0.5 * band_fraction * (high - low)
+        # the end walls are frictionless: their contacts (at x = 0 and x = length) carry no vertical force
+        strip = box_stress_yy(0.0, length, centre_y - half, centre_y + half, t)
+        over = float(np.mean([weight_over_plan(y, length, t, gravity_m_s2)
+                              for y in np.linspace(centre_y - half, centre_y + half, 21)]))
+        r = regions[layer]["radius_m"]
+        xs = np.linspace(r + 0.1, length - r - 0.1, n_circles)
+        circles = [circle_stress_yy({"centre": np.array([x, centre_y]), "radius_m": r, "thickness_m": t,
+                                     "near": _near(np.array([x, centre_y]), r)}) for x in xs]
+        middle = circle_stress_yy(regions[layer])
+        out[layer] = {"band_m": [centre_y - half, centre_y + half], "strip_stress_kPa": 1e-3 * strip,
+                      "overburden_kPa": 1e-3 * over, "strip_over_overburden": strip / over,
+                      "circle_radius_m": r, "circle_x_m": xs.tolist(), "circle_stress_kPa": [1e-3 * c for c in circles],
+                      "middle_circle_kPa": 1e-3 * middle, "middle_circle_over_overburden": middle / over}
+    return out
 
 
 def sleeper_base_pressure(region):

@@ -35,6 +35,19 @@ def test_bed_layers_sleepers_and_gradation(smoke):
     assert bed["max_overlap_over_radius"] < 0.05
 
 
+def test_the_circles_stress_rule_balances_the_weight_of_the_bed_at_rest(smoke):
+    # Between frictionless end walls the mean vertical stress across the bed's width equals the weight above
+    # (per plan area): the circles' Love-Weber sum over a full-width band must read it. A wrong force, branch,
+    # volume or unit (a 2x bias, a missing t) fails; the band holds only 3-6 particle rows, hence the margin.
+    check = smoke["bed"]["static_stress_check"]
+    assert set(check) == {"ballast", "asphalt", "subgrade"}
+    for layer, c in check.items():
+        assert 0.85 <= c["strip_over_overburden"] <= 1.10, (layer, c["strip_stress_kPa"], c["overburden_kPa"])
+        assert len(c["circle_stress_kPa"]) == len(c["circle_x_m"]) > 1
+    # the deeper the band, the more weight above it
+    assert check["ballast"]["overburden_kPa"] < check["asphalt"]["overburden_kPa"] < check["subgrade"]["overburden_kPa"]
+
+
 def test_the_committed_smoke_bed_carries_this_codes_cache_key(smoke):
     # tests/fixtures/smoke_bed is found in the cache by its key, which holds the parameters, the calibrations,
     # YADE's version and the bed builder's source: a bed cached under another key is not loaded, and the

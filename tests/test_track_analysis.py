@@ -270,3 +270,26 @@ def test_uniform_resample_keeps_a_tone_on_an_uneven_grid():
     peak = tr.spectral_peak(freqs, amps)
     assert peak["peak_frequency_hz"] == pytest.approx(700.0, rel=0.01)
     assert peak["peak_amplitude_g"] == pytest.approx(2.0 / 9.80665, rel=0.02)
+
+
+def test_thickness_summary_reduces_the_dynamic_stress_apart_from_the_stress_at_rest():
+    from analysis import sweeps
+
+    # the paper's ballast dynamic stresses 0.32 / 0.24 / 0.12 MPa (25 % and 50 % reductions) read by circles
+    # that start at 0.05 MPa at rest: the peak stress mixes the rest in, the dynamic stress does not
+    dynamic = {8: 0.32, 16: 0.24, 24: 0.12}
+    summaries = {}
+    for cm, d in dynamic.items():
+        layers = {layer: {"peak_displacement_mm": 1.0, "peak_stress_MPa": 0.05 + d, "dynamic_stress_MPa": d,
+                          "peak_velocity_m_s": v, "velocity_amplitude_m_s": v / 2, "velocity_frequency_hz": 10.0,
+                          "velocity_r2": 0.9}
+                  for layer, v in zip(sweeps.LAYERS, (1.3, 1.15, 0.89, 0.65))}
+        summaries[f"t{cm}cm"] = {"run": f"t{cm}cm", "asphalt_thickness_cm": cm, "resolution": "default", "layers": layers}
+    out = sweeps.thickness_summary(summaries)
+    dyn = out["reduction_ratios"]["ballast"]["dynamic_stress_MPa"]
+    assert dyn == pytest.approx({"8->16": 0.25, "16->24": 0.50})
+    peak = out["reduction_ratios"]["ballast"]["peak_stress_MPa"]
+    assert peak == pytest.approx({"8->16": 0.08 / 0.37, "16->24": 0.12 / 0.29})
+    assert out["attenuation_ratios"]["16"] == pytest.approx({"ballast->asphalt": 1 - 0.89 / 1.15,
+                                                             "asphalt->subgrade": 1 - 0.65 / 0.89})
+    assert list(out["by_thickness_cm"]) == ["8", "16", "24"]

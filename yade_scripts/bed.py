@@ -38,6 +38,7 @@ readParamsFromTable(
     cache_dir="results/cache",
     results_dir="results",
     run_name="",
+    check_radius_m=0.08,  # measurement circles of the static stress check (track.py's monitor_radius_m)
     dry_run=False,  # only print (JSON) which cached bed file these parameters need and whether it is there
 )
 from yade.params import table
@@ -47,7 +48,7 @@ from yade.wrapper import Sphere
 import pandas as pd
 
 from analysis.figures import bed_figure
-from lib import bed, gradation, shapes
+from lib import bed, gradation, monitors, shapes
 from lib import params as lp
 from lib import results
 
@@ -55,7 +56,7 @@ from lib import results
 try:
     p = lp.collect(table, sys.argv[1:])
     lp.choice(p, "resolution", tuple(bed.RESOLUTIONS))
-    lp.positive(p, "asphalt_thickness_m", "settle_unbalanced", "settle_velocity_m_s", "dt_safety")
+    lp.positive(p, "asphalt_thickness_m", "settle_unbalanced", "settle_velocity_m_s", "dt_safety", "check_radius_m")
     bed_cal = lp.load_calibration(p["bed_calibration"], "bed_calibration", results.repo_root())
     bed.check_calibration(bed_cal)
     asphalt_cal = lp.load_calibration(p["asphalt_calibration"], "asphalt_calibration", results.repo_root())
@@ -138,7 +139,10 @@ report = {
     "sleeper_drop_after_seating_m": model.get("sleeper_drop_after_seating_m"),
     "ballast_excavated": model.get("ballast_excavated"), "deposition_steps": model.get("deposition_steps"),
     "ballast_trimmed": model.get("ballast_trimmed"),
-    "unbalanced_force": utils.unbalancedForce(), "wall_time_s": time.time() - start,
+    "unbalanced_force": utils.unbalancedForce(),
+    # the measurement circles' stress against statics at rest (lib/monitors.static_stress_check)
+    "static_stress_check": monitors.static_stress_check(model, p["check_radius_m"], bed.integrator().gravity[1]),
+    "wall_time_s": time.time() - start,
 }
 with results.RunFolder(p["results_dir"], "bed", run_name) as out:
     out.write_json("bed.json", report)
