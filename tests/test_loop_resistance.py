@@ -16,6 +16,7 @@ from calibration import loop
 from conftest import ROOT, SMOKE_BED_ARGS, _ok, requires_yade, run_yade
 
 pytestmark = requires_yade
+PUSH_MM = 2.0
 
 
 def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke_push, tmp_path):
@@ -25,13 +26,20 @@ def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke_push, t
     # restraint its 3-value grid), while the end faces, added without reruns, step to convergence.
     # the fixture's bed arguments without resolution=, which the loop sets itself (--resolution smoke)
     bed_args = [a for a in SMOKE_BED_ARGS if not a.startswith("resolution=")]
-    common = [f"cache_dir={smoke_push['root'] / 'cache'}", *bed_args, "max_displacement_mm=3"]
+    # to 2 mm (the end faces mobilise over y_m = 1 mm): the loop's five pushes cost two thirds of 3 mm ones
+    common = [f"cache_dir={smoke_push['root'] / 'cache'}", *bed_args, f"max_displacement_mm={PUSH_MM}"]
     made = run_yade("yade_scripts/resistance.py", "resolution=smoke", f"results_dir={tmp_path / 'lab'}",
                     "run_name=hidden", "shoulder_pressure_coefficient=2.5", *common, timeout=900)
     _ok(made)
     measured = tmp_path / "lab" / "resistance" / "hidden" / "series.csv"
-    # the fixture's run r has exactly the loop's baseline parameters: it stands as the loop's baseline
-    shutil.copytree(smoke_push["root"] / "resistance" / "r", tmp_path / "results" / "resistance" / "seed1")
+    # the fixture's run r has exactly the loop's baseline parameters: it stands as the loop's baseline, cut
+    # where the loop's pushes stop (the push is deterministic: its first 2 mm are those of a 2 mm push)
+    base_dir = tmp_path / "results" / "resistance" / "seed1"
+    shutil.copytree(smoke_push["root"] / "resistance" / "r", base_dir)
+    full = pd.read_csv(base_dir / "series.csv")
+    stop = int(np.argmax(full["displacement_mm"].to_numpy() >= PUSH_MM))
+    assert stop > 0, "the fixture's push reaches the loop's"
+    full.iloc[:stop + 1].to_csv(base_dir / "series.csv", index=False, float_format="%.9g")
     out = subprocess.run([sys.executable, "-m", "calibration.loop", "--experiments", "resistance", "--resolution",
                           "smoke", "--results", str(tmp_path / "results"), "--measured", f"resistance={measured}",
                           "--jobs", "2", "--max-runs", "0", *[f"--set={c}" for c in common]],
@@ -47,7 +55,6 @@ def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke_push, t
     # rerun; that must be exactly what the script gives when it runs with them on (the hidden run).
     shoulder_runs = [c for c in record["candidates"] if c["switch"] == "shoulder_pressure_coefficient"][0]["runs"]
     assert all(r["series"].startswith(os.path.join("loop", "derived")) for r in shoulder_runs[1:])
-    base_dir = tmp_path / "results" / "resistance" / "seed1"
     base = pd.read_csv(base_dir / "series.csv")
     hidden = pd.read_csv(measured)
     n = min(len(base), len(hidden))
