@@ -41,8 +41,8 @@ def thickness_summary(summaries):
     reductions = {}
     for layer in LAYERS:
         reductions[layer] = {}
-        # peak stress includes the stress at rest, which a circle reads 2-3x the layer's mean (the force network,
-        # bed.json static_stress_check); the dynamic stress (peak minus start) is the paper's "dynamic stress"
+        # peak stress includes the stress at rest, which one circle reads at 0.1-2.7x the weight above (its patch
+        # of the force network: bed.json static_stress_check); the dynamic stress (peak minus start) leaves it out
         for key in ("peak_displacement_mm", "peak_stress_MPa", "dynamic_stress_MPa"):
             values = {n: by[n][layer][key] for n in names}
             try:

@@ -4,8 +4,10 @@
 Builds the plane bed of lib/bed.py (or loads it from the settled-bed cache),
 then writes what a reader needs to check it: layer extents after settling,
 sleeper positions and spacing, the ballast gradation of the sample against
-Table 2, the largest contact overlaps, particle counts; and a picture of the
-bed coloured by layer.
+Table 2, the largest contact overlaps, particle counts, the measurement
+circles' stress rule checked against the weight of the bed at rest
+(``static_stress_check``, lib/monitors.py); and a picture of the bed coloured
+by layer.
 
 Run:   yade -n -x yade_scripts/bed.py [name=value ...]
 Writes results/bed/<run>/{bed.json, summary.json (the same), particles.csv, bed.png, params.json}.
