@@ -48,6 +48,29 @@ def find_peak(strain, stress):
     return i
 
 
+def secant_modulus_at_half_peak(strain, stress):
+    """Secant modulus at half the peak stress, on the rising branch (units of ``stress`` per unit strain).
+
+    The strain at half the peak is interpolated on the branch up to the peak (its running maximum, so that a
+    dip does not fold it), not read at the nearest sample.
+
+    Parameters
+    ----------
+    strain : array_like
+        Axial strain (-), increasing.
+    stress : array_like
+        Axial stress, e.g. MPa (the modulus is then in MPa).
+
+    Returns
+    -------
+    float
+    """
+    strain, stress = _checked(strain, stress)
+    i = int(np.argmax(stress))
+    half = 0.5 * stress[i]
+    return float(half / np.interp(half, np.maximum.accumulate(stress[:i + 1]), strain[:i + 1]))
+
+
 def pre_peak_model(strain, a, b, c):
     """sigma = A*eps + B*eps**2 + C*eps**3."""
     strain = np.asarray(strain, float)

@@ -131,11 +131,16 @@ def box_stress_yy(x0, x1, y0, y1, thickness_m):
     return total / ((x1 - x0) * (y1 - y0) * thickness_m)
 
 
-def weight_over_plan(y, length_m, thickness_m, gravity_m_s2):
-    """Weight (Pa) of every free body whose centre is above the height y, over the bed's plan (length x t)."""
-    weight = sum(b.state.mass for b in O.bodies
-                 if b.dynamic and (b.isClump or (b.shape is not None and not b.isClumpMember)) and b.state.pos[1] > y)
-    return weight * abs(gravity_m_s2) / (length_m * thickness_m)
+def weight_over_plan(heights_m, length_m, thickness_m, gravity_m_s2):
+    """Weight (Pa) of every free body whose centre is above each of ``heights_m``, over the bed's plan (length x t).
+
+    One pass over the bodies for all the heights.
+    """
+    free = np.array([(b.state.pos[1], b.state.mass) for b in O.bodies
+                     if b.dynamic and (b.isClump or (b.shape is not None and not b.isClumpMember))])
+    centres, masses = free[:, 0], free[:, 1]
+    weights = np.array([masses[centres > y].sum() for y in np.atleast_1d(heights_m)])
+    return weights * abs(gravity_m_s2) / (length_m * thickness_m)
 
 
 def static_stress_check(model, radius_m, gravity_m_s2, n_circles=13, band_fraction=0.8):
@@ -159,8 +164,8 @@ def static_stress_check(model, radius_m, gravity_m_s2, n_circles=13, band_fracti
         half = 0.5 * band_fraction * (high - low)
         # the end walls are frictionless: their contacts (at x = 0 and x = length) carry no vertical force
         strip = box_stress_yy(0.0, length, centre_y - half, centre_y + half, t)
-        over = float(np.mean([weight_over_plan(y, length, t, gravity_m_s2)
-                              for y in np.linspace(centre_y - half, centre_y + half, 21)]))
+        over = float(np.mean(weight_over_plan(np.linspace(centre_y - half, centre_y + half, 21), length, t,
+                                              gravity_m_s2)))
         r = regions[layer]["radius_m"]
         xs = np.linspace(r + 0.1, length - r - 0.1, n_circles)
         circles = [circle_stress_yy({"centre": np.array([x, centre_y]), "radius_m": r, "thickness_m": t,

@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from analysis.io import write_csv
 from calibration import loop
 from conftest import ROOT, SMOKE_BED_ARGS, _ok, requires_yade, run_yade
 
@@ -39,7 +40,7 @@ def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke_push, t
     full = pd.read_csv(base_dir / "series.csv")
     stop = int(np.argmax(full["displacement_mm"].to_numpy() >= PUSH_MM))
     assert stop > 0, "the fixture's push reaches the loop's"
-    full.iloc[:stop + 1].to_csv(base_dir / "series.csv", index=False, float_format="%.9g")
+    write_csv(str(base_dir / "series.csv"), full.iloc[:stop + 1])
     out = subprocess.run([sys.executable, "-m", "calibration.loop", "--experiments", "resistance", "--resolution",
                           "smoke", "--results", str(tmp_path / "results"), "--measured", f"resistance={measured}",
                           "--jobs", "2", "--max-runs", "0", *[f"--set={c}" for c in common]],

@@ -94,3 +94,12 @@ def test_calibration_targets_the_lab_curves_own_secant_modulus():
     targets = lab_targets()
     assert targets["peak_stress_MPa"] == pytest.approx(5.37, abs=1e-6)
     assert targets["secant_modulus_at_half_peak_MPa"] == pytest.approx(88.195, rel=1e-4)
+
+
+def test_secant_modulus_at_half_peak_is_interpolated_on_the_rising_branch():
+    # 100 MPa per unit strain up to 5 MPa at 0.05, sampled every 0.007 (no sample at the half-peak strain 0.025),
+    # then softening: the secant is 100 exactly; the nearest sample would give 2.5 / 0.028 = 89.3
+    rise = np.arange(0.0, 0.05, 0.007)
+    strain = np.concatenate([rise, [0.05], 0.05 + np.arange(1, 8) * 0.005])
+    stress = np.concatenate([100.0 * rise, [5.0], 5.0 - 0.4 * np.arange(1, 8)])
+    assert ss.secant_modulus_at_half_peak(strain, stress) == pytest.approx(100.0, rel=1e-12)

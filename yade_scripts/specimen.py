@@ -158,9 +158,7 @@ except stress_strain.AnalysisInputError as exc:
     print(f"specimen: the stress-strain curve cannot be fitted: {exc}", file=sys.stderr)
     sys.exit(3)
 versus_lab = stress_strain.compare_with_reference(lab["strain"], lab["stress_MPa"], series["strain"], series["stress_MPa"])
-pre = series[series["strain"] <= fit["strain_at_peak"]]
-half_peak = 0.5 * fit["peak_stress_MPa"]
-secant_modulus = half_peak / float(np.interp(half_peak, np.maximum.accumulate(pre["stress_MPa"]), pre["strain"]))
+secant_modulus = stress_strain.secant_modulus_at_half_peak(series["strain"], series["stress_MPa"])
 mortar_density = cal["mortar_density_kg_m3"]
 mean_stress = 0.5 * fit["peak_stress_MPa"] * 1e6  # plane mean stress at the peak of a uniaxial test
 inertial_number = p["strain_rate"] * model["mean_fine_diameter_m"] * math.sqrt(mortar_density / mean_stress)

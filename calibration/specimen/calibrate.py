@@ -29,13 +29,11 @@ import sys
 import tempfile
 import time
 
-import numpy as np
-
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, ROOT)
 
-from analysis import io  # noqa: E402
+from analysis import io, stress_strain  # noqa: E402
 from calibration.specimen import lab_curve  # noqa: E402
 from lib import sweep  # noqa: E402
 
@@ -46,12 +44,11 @@ PARAMETERS = os.path.join(HERE, "parameters.json")
 
 def lab_targets():
     curve = lab_curve.lab_curve()
-    pre = curve[curve["stage"] == "pre_peak"]
-    peak = float(curve["stress_MPa"].max())
-    # interpolated on the growth segment, as yade_scripts/specimen.py measures the model's (the nearest grid point,
-    # used until 2026-12-17, put the target at 89.5 MPa instead of 88.2)
-    half_strain = float(np.interp(0.5 * peak, np.maximum.accumulate(pre["stress_MPa"].to_numpy()), pre["strain"].to_numpy()))
-    return {"peak_stress_MPa": peak, "secant_modulus_at_half_peak_MPa": 0.5 * peak / half_strain}
+    # the same measure as yade_scripts/specimen.py's of the model (the lab curve's nearest grid point, used
+    # until 2026-12-17, put the target at 89.5 MPa instead of 88.2)
+    return {"peak_stress_MPa": float(curve["stress_MPa"].max()),
+            "secant_modulus_at_half_peak_MPa": stress_strain.secant_modulus_at_half_peak(curve["strain"],
+                                                                                       curve["stress_MPa"])}
 
 
 def run_batch(cal, seeds, resolution, results, tag, engine="local"):
