@@ -13,7 +13,7 @@ ENGINE ?= local
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-pytest-xdist
 RESULTS := results
 
-.PHONY: help deps test study specimen resistance thickness speed loop report bed beds resistance-rate calibrate-specimen calibrate-resistance bench lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
+.PHONY: help deps test study study-steps specimen resistance thickness speed loop report bed beds resistance-rate calibrate-specimen calibrate-resistance bench lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -56,27 +56,51 @@ deps:
 test: deps
 	$(PY) -m pytest -q -n $(JOBS) --dist loadscope --durations=15 tests
 
-# beds first: it loads the shipped 8/16/24 cm beds (or settles them side by side, with FRESH_BEDS=1 or when
-# they are stale), and resistance, thickness, speed and the loop then load them from the cache. The wall
-# time and where the beds came from go to results/study_wall_time.json (make bench reports it).
-# thickness and speed (3 track rows each, on cached beds) run side by side, the slots split between them: one
-# after the other, each sweep would leave a slot idle while its last row runs (3 rows on 2 slots; with the
-# 2026-12-17 rows, 399 + 443 s one after the other against ~681 s side by side).
+# make study runs its steps side by side on one pool of JOBS model slots (lib/slots.py): every yade run of
+# every step waits for a slot before it builds its model, so no core idles while a step's last run finishes
+# (one step after the other, 2026-12-17: 49 min 47 s with ~50 % of it one slot idle). A step starts when the
+# steps it needs are done: resistance, thickness, speed and the loop after beds (which loads the shipped
+# 8/16/24 cm beds, or settles them with FRESH_BEDS=1 or when they are stale); the loop of each experiment
+# (its own process) after the run it starts from; report last. A free slot goes to the waiting run of the
+# longest chain first (STUDY_PRIORITY_<step>, lower first): the resistance and its two-stage loop, then the
+# 16 cm track row and its loop, then the specimen, then the speed rows, which fill the gaps. Each step's
+# lines are prefixed with its name. The wall time and where the beds came from go to
+# results/study_wall_time.json (make bench reports it).
 STUDY_TARGETS := specimen beds resistance thickness speed loop report
+# runs a step's sweep or loop starts at once (they queue for the pool's slots): the largest table's rows
+STUDY_QUEUE := 4
+STUDY_STEPS := $(addprefix study.,$(patsubst loop,loop.specimen loop.resistance loop.track,$(STUDY_TARGETS)))
+STUDY_PRIORITY_beds := 0
+STUDY_PRIORITY_resistance := 0
+STUDY_PRIORITY_loop.resistance := 0
+STUDY_PRIORITY_thickness := 1
+STUDY_PRIORITY_loop.track := 1
+STUDY_PRIORITY_specimen := 2
+STUDY_PRIORITY_loop.specimen := 2
+STUDY_PRIORITY_speed := 3
+STUDY_MAKE_loop.specimen := loop LOOP_EXPERIMENTS=specimen
+STUDY_MAKE_loop.resistance := loop LOOP_EXPERIMENTS=resistance
+STUDY_MAKE_loop.track := loop LOOP_EXPERIMENTS=track
+study_step = $(filter study.$(1),$(STUDY_STEPS))
 study: deps
-	@start=$$(date +%s); paired=; \
-	pair=0; case " $(STUDY_TARGETS) " in *" thickness "*) case " $(STUDY_TARGETS) " in *" speed "*) pair=$$(( $(JOBS) >= 2 ));; esac;; esac; \
-	for t in $(STUDY_TARGETS); do \
-	  if [ $$pair = 1 ] && { [ $$t = thickness ] || [ $$t = speed ]; }; then \
-	    [ -n "$$paired" ] && continue; paired="thickness speed"; \
-	    $(MAKE) --no-print-directory -j2 thickness speed THICKNESS_JOBS=$$(( ($(JOBS) + 1) / 2 )) SPEED_JOBS=$$(( $(JOBS) / 2 )); \
-	  else $(MAKE) --no-print-directory $$t; fi; \
-	done; \
+	@start=$$(date +%s); rm -rf $(RESULTS)/.slots; mkdir -p $(RESULTS)/.slots; \
+	STUDY_SLOTS=$(abspath $(RESULTS))/.slots:$(JOBS) $(MAKE) --no-print-directory -j study-steps; \
 	$(PY) -c "import glob,json,sys; json.dump({'wall_time_s': float(sys.argv[1]), 'targets': sys.argv[2], \
-	    'side_by_side': sys.argv[4].split(), \
+	    'schedule': 'steps side by side on a pool of slots (lib/slots.py)', 'slots': int(sys.argv[4]), \
 	    'beds_loaded_from_cache': {p.split('/')[-2]: json.load(open(p))['from_cache'] for p in sorted(glob.glob('$(RESULTS)/bed/*/bed.json'))}, \
-	    'shipped_beds_used': not sys.argv[3]}, open('$(RESULTS)/study_wall_time.json', 'w'))" $$(( $$(date +%s) - start )) "$(STUDY_TARGETS)" "$(FRESH_BEDS)" "$$paired"
+	    'shipped_beds_used': not sys.argv[3]}, open('$(RESULTS)/study_wall_time.json', 'w'))" $$(( $$(date +%s) - start )) "$(STUDY_TARGETS)" "$(FRESH_BEDS)" "$(JOBS)"
 	@echo "study done: see $(RESULTS)/ and report/index.html"
+
+study-steps: $(STUDY_STEPS)
+study.resistance study.thickness study.speed study.loop.resistance study.loop.track: $(call study_step,beds)
+study.loop.specimen: $(call study_step,specimen)
+study.loop.resistance: $(call study_step,resistance)
+study.loop.track: $(call study_step,thickness)
+study.report: $(filter-out study.report,$(STUDY_STEPS))
+# not .PHONY (make skips pattern rules for phony targets); no file of these names is ever made
+study.%:
+	@STUDY_SLOT_PRIORITY=$(or $(STUDY_PRIORITY_$*),5) $(MAKE) --no-print-directory $(or $(STUDY_MAKE_$*),$*) \
+	    JOBS=$(STUDY_QUEUE) 2>&1 | sed -u 's/^/[$*] /'
 
 # Four packings (seeds) at default resolution as parallel single-thread jobs; the
 # sweep fails if any row failed. Their mean and spread: results/specimen/summary.json.
@@ -130,7 +154,8 @@ speed: deps shipped-beds
 LOOP_RUNS ?= 1
 LOOP_STAGES ?= 2
 loop: deps shipped-beds
-	$(PY) -m calibration.loop --results $(RESULTS) --jobs $(JOBS) --max-runs $(LOOP_RUNS) --stages $(LOOP_STAGES)
+	$(PY) -m calibration.loop --results $(RESULTS) --jobs $(JOBS) --max-runs $(LOOP_RUNS) --stages $(LOOP_STAGES) \
+	    $(if $(LOOP_EXPERIMENTS),--experiments $(LOOP_EXPERIMENTS))
 
 # The reproduction report from whatever results/ holds (a missing result is shown as missing).
 report:
@@ -168,12 +193,13 @@ smoke-bed-fixture: deps
 # cache, where the scripts find them by their cache key, so that make study loads them instead of settling
 # them (32 min on 2 cores). A file already in the cache is kept. A shipped bed made by other code (another
 # builder source, YADE, numpy, architecture) has another key and is never loaded: the bed is settled anew.
-# FRESH_BEDS=1 leaves them out.
+# FRESH_BEDS=1 leaves them out. Copied, then renamed: make study's steps may run this side by side.
 SETTLED_BEDS := calibration/bed/settled
 shipped-beds:
 ifndef FRESH_BEDS
 	@mkdir -p results/cache; for f in $(SETTLED_BEDS)/bed-default-*; do \
-	  [ -e "$$f" ] && [ ! -e "results/cache/$${f##*/}" ] && cp "$$f" results/cache/; done; true
+	  [ -e "$$f" ] && [ ! -e "results/cache/$${f##*/}" ] && cp "$$f" "results/cache/.$${f##*/}.$$$$" && \
+	  mv -f "results/cache/.$${f##*/}.$$$$" "results/cache/$${f##*/}"; done; true
 endif
 
 # Settle the shipped beds again (after a change to the bed builder; test_the_shipped_study_beds_carry_this_codes_cache_key

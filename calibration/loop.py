@@ -54,6 +54,7 @@ mechanism without a switch is named, never faked.
 import argparse
 import concurrent.futures
 import contextlib
+import fcntl
 import json
 import os
 import sys
@@ -565,12 +566,16 @@ def main(argv=None):
         print(f"loop {name}: effect {rec['effect']}, mechanism {rec['mechanism']} {rec['parameters']}; "
               f"RMSE {rec['rmse_before']:.4g} -> {rec['rmse_after']:.4g}, R2 {rec['r2_before']:.3f} -> "
               f"{rec['r2_after']:.3f}", flush=True)
-    # experiments looped earlier (another invocation) keep their entries
+    # experiments looped earlier (another invocation) keep their entries; make study loops each experiment in
+    # its own process, side by side, so the read and the write are one step under a lock
     previous = os.path.join(out_dir, "summary.json")
-    if os.path.exists(previous):
-        with open(previous) as stream:
-            summary = {**json.load(stream), **summary}
-    write_json(previous, summary)
+    os.makedirs(out_dir, exist_ok=True)
+    with open(os.path.join(out_dir, ".summary.lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if os.path.exists(previous):
+            with open(previous) as stream:
+                summary = {**json.load(stream), **summary}
+        write_json(previous, summary)
     json.dump(summary, sys.stdout, indent=2, default=float)
     sys.stdout.write("\n")
 

@@ -117,6 +117,7 @@ def batch_script(tasks, script, logs, yade="yade", threads=1, title=""):
     q = shlex.quote
     lines = ["#!/bin/bash", f"# {title}".rstrip(), "# Written by lib.sweep (engine slurm): one array task per table row.",
              "set -u", "unset YADE_BATCH  # a plain yade -x run, not a yade-batch job",
+             "unset STUDY_SLOTS  # SLURM schedules the tasks, not make study's pool on the submitting machine",
              f"export OMP_NUM_THREADS={int(threads)}",
              'case "${SLURM_ARRAY_TASK_ID:?not a SLURM array task}" in']
     for index, description, words in tasks:

@@ -1,9 +1,11 @@
 """How `make study` schedules its steps, checked with a stand-in interpreter (no yade, seconds).
 
-The Makefile's PY is replaced by a script that logs each sweep (experiment, --jobs, start and end
-time), sleeps a moment and exits with a chosen status; `python -c` (the wall-time record) goes to the
-real interpreter. What is checked is the Makefile's own logic: thickness and speed run side by side on
-half the slots each, alone they get all the slots, and a failed sweep fails `make study`.
+The Makefile's PY is replaced by a script that logs each step's model work (a sweep, a loop, the
+report: its name, --jobs, the pool it was given, start and end time), holds one slot of that pool
+(lib/slots.py, as each yade run does) for a moment and exits with a chosen status; `python -c` (the
+wall-time record) goes to the real interpreter. What is checked is the Makefile's own logic: the steps
+run side by side on one pool of JOBS slots, each after the steps it needs, and a failed step fails
+`make study`.
 """
 import json
 import os
@@ -21,34 +23,58 @@ FAKE_PY = textwrap.dedent("""\
     args = sys.argv[1:]
     if args[:1] == ["-c"]:
         os.execv({python!r}, [{python!r}] + args)
+    sys.path.insert(0, {root!r})
+    from lib import slots
     log = os.environ["FAKE_PY_LOG"]
     if args[:2] == ["-m", "lib.sweep"]:
-        experiment = args[args.index("--experiment") + 1]
-        record = {{"experiment": experiment, "jobs": int(args[args.index("--jobs") + 1]), "start": time.time()}}
-        time.sleep(1.5)
-        record["end"] = time.time()
-        with open(log, "a") as stream:
-            stream.write(json.dumps(record) + "\\n")
-        sys.exit(1 if experiment == os.environ.get("FAKE_PY_FAIL") else 0)
-    sys.exit(0)  # the analysis steps: nothing to summarise here
+        step = args[args.index("--experiment") + 1]
+    elif args[:2] == ["-m", "calibration.loop"]:
+        step = "loop." + ".".join(args[args.index("--experiments") + 1:]) if "--experiments" in args else "loop"
+    elif args[:2] == ["-m", "analysis.report"]:
+        step = "report"
+    else:
+        sys.exit(0)  # the summaries of the sweeps: nothing to summarise here
+    record = {{"step": step, "jobs": int(args[args.index("--jobs") + 1]) if "--jobs" in args else None,
+               "pool": os.environ.get("STUDY_SLOTS"), "priority": os.environ.get("STUDY_SLOT_PRIORITY"),
+               "start": time.time()}}
+    if step != "report":
+        slots.hold(step)
+        record["held"] = time.time()
+        time.sleep(1.0)
+    record["end"] = time.time()
+    with open(log, "a") as stream:
+        stream.write(json.dumps(record) + "\\n")
+    sys.exit(1 if step == os.environ.get("FAKE_PY_FAIL") else 0)
     """)
+
+ALL = "specimen beds resistance thickness speed loop report"
 
 
 def study(tmp_path, targets, jobs=2, fail=""):
     fake = tmp_path / "python3"
-    fake.write_text(FAKE_PY.format(python=sys.executable))
+    fake.write_text(FAKE_PY.format(python=sys.executable, root=ROOT))
     fake.chmod(0o755)
-    log = tmp_path / "sweeps.jsonl"
+    log = tmp_path / "steps.jsonl"
     env = dict(os.environ, FAKE_PY_LOG=str(log), FAKE_PY_FAIL=fail)
+    env.pop("STUDY_SLOTS", None)
     out = subprocess.run(["make", "--no-print-directory", "-C", ROOT, "study", f"PY={fake}", f"JOBS={jobs}",
                           f"RESULTS={tmp_path / 'results'}", f"STUDY_TARGETS={targets}", "FRESH_BEDS=1"],
-                         capture_output=True, text=True, env=env, timeout=120)
-    sweeps = {}
+                         capture_output=True, text=True, env=env, timeout=180)
+    steps = {}
     if log.exists():
         for line in log.read_text().splitlines():
             record = json.loads(line)
-            sweeps[record["experiment"]] = record
-    return out, sweeps
+            steps[record["step"]] = record
+    return out, steps
+
+
+def most_at_once(spans):
+    events = sorted([(a, 1) for a, _ in spans] + [(b, -1) for _, b in spans], key=lambda e: (e[0], e[1]))
+    now = best = 0
+    for _, step in events:
+        now += step
+        best = max(best, now)
+    return best
 
 
 @pytest.fixture(autouse=True)
@@ -56,35 +82,44 @@ def _results_folder(tmp_path):
     (tmp_path / "results").mkdir()
 
 
-def test_thickness_and_speed_run_side_by_side_on_half_the_slots(tmp_path):
-    out, sweeps = study(tmp_path, "thickness speed report")
-    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
-    thickness, speed = sweeps["thickness"], sweeps["speed"]
-    assert thickness["jobs"] == 1 and speed["jobs"] == 1
-    assert thickness["start"] < speed["end"] and speed["start"] < thickness["end"], "the two sweeps overlap in time"
+def test_the_steps_run_side_by_side_each_after_what_it_needs_on_one_pool(tmp_path):
+    out, steps = study(tmp_path, ALL)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    names = {"specimen", "bed", "resistance", "thickness", "speed", "loop.specimen", "loop.resistance", "loop.track",
+             "report"}
+    assert set(steps) == names
+    for name in ("resistance", "thickness", "speed", "loop.resistance", "loop.track"):
+        assert steps[name]["start"] >= steps["bed"]["end"], f"{name} waits for the beds"
+    for loop, base in (("loop.specimen", "specimen"), ("loop.resistance", "resistance"), ("loop.track", "thickness")):
+        assert steps[loop]["start"] >= steps[base]["end"], f"{loop} starts from the {base} run"
+    assert steps["report"]["start"] >= max(s["end"] for n, s in steps.items() if n != "report")
+    assert steps["specimen"]["start"] < steps["bed"]["end"], "the specimen needs no bed: it runs beside them"
+    pool = str(tmp_path / "results" / ".slots") + ":2"
+    held = [(s["held"], s["end"]) for n, s in steps.items() if n != "report"]
+    assert all(steps[n]["pool"] == pool for n in names - {"report"}), "every step is given the one pool"
+    assert most_at_once(held) == 2, "two slots, both used"
+    # under the pool a step starts its runs at once (they queue for the slots)
+    assert all(steps[n]["jobs"] == 4 for n in ("specimen", "bed", "resistance", "thickness", "speed"))
+    assert int(steps["resistance"]["priority"]) < int(steps["thickness"]["priority"]) < int(steps["speed"]["priority"])
+    assert steps["loop.resistance"]["priority"] == steps["resistance"]["priority"]
     record = json.loads((tmp_path / "results" / "study_wall_time.json").read_text())
-    assert record["side_by_side"] == ["thickness", "speed"]
-    assert record["targets"] == "thickness speed report"
+    assert record["targets"] == ALL and record["slots"] == 2
+    lines = out.stdout.splitlines()
+    assert any(line.startswith("[thickness] ") for line in lines), "each step's lines carry its name"
 
 
-def test_the_slots_are_split_and_none_is_lost(tmp_path):
-    _, sweeps = study(tmp_path, "speed thickness", jobs=3)
-    assert sorted([sweeps["thickness"]["jobs"], sweeps["speed"]["jobs"]]) == [1, 2]
+def test_one_slot_runs_one_model_at_a_time_and_a_subset_keeps_its_order(tmp_path):
+    out, steps = study(tmp_path, "beds thickness speed loop report", jobs=1)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert most_at_once([(s["held"], s["end"]) for n, s in steps.items() if n != "report"]) == 1
+    assert steps["loop.track"]["start"] >= steps["thickness"]["end"]
+    # the specimen and resistance steps are not in the study: their loops do not wait for them
+    assert steps["loop.specimen"]["start"] < steps["bed"]["end"]
 
 
-def test_a_sweep_alone_gets_all_the_slots_and_one_slot_is_not_split(tmp_path):
-    out, sweeps = study(tmp_path, "speed")
-    assert out.returncode == 0 and sweeps["speed"]["jobs"] == 2
-    out, sweeps = study(tmp_path, "thickness speed", jobs=1)
-    assert out.returncode == 0
-    assert sweeps["thickness"]["jobs"] == 1 and sweeps["speed"]["jobs"] == 1
-    assert sweeps["thickness"]["end"] <= sweeps["speed"]["start"] or sweeps["speed"]["end"] <= sweeps["thickness"]["start"], \
-        "on one slot the sweeps run one after the other"
-    assert json.loads((tmp_path / "results" / "study_wall_time.json").read_text())["side_by_side"] == []
-
-
-def test_a_failed_sweep_fails_the_study_and_its_partner_still_finishes(tmp_path):
-    out, sweeps = study(tmp_path, "thickness speed report", fail="thickness")
+def test_a_failed_step_fails_the_study_and_the_steps_beside_it_still_finish(tmp_path):
+    out, steps = study(tmp_path, "beds thickness speed report", fail="thickness")
     assert out.returncode != 0
-    assert "end" in sweeps["speed"], "the speed sweep ran to its end"
+    assert "end" in steps["speed"], "the speed sweep ran to its end"
+    assert "report" not in steps, "no report of a failed study"
     assert not (tmp_path / "results" / "study_wall_time.json").exists(), "a failed study writes no wall-time record"

@@ -52,7 +52,7 @@ import pandas as pd
 from analysis.figures import bed_figure
 from lib import bed, gradation, monitors, shapes
 from lib import params as lp
-from lib import results
+from lib import results, slots
 
 
 try:
@@ -73,13 +73,15 @@ if p["dry_run"]:
     print(json.dumps({"bed_file": bed_file, "cached": os.path.exists(bed_file) and os.path.exists(bed_file + ".json")}))
     sys.exit(0)
 
+# one of make study's shared slots (lib/slots.py; no pool outside make study: at once)
+run_name = lp.run_name(p["run_name"], O.tags, f"{p['resolution']}-t{round(100 * p['asphalt_thickness_m'])}cm-seed{p['seed']}")
+slots.hold(f"bed {run_name}")
 start = time.time()
 try:
     model = bed.build(p, bed_cal, asphalt_cal, np.random.default_rng(p["seed"]), p["cache_dir"])
 except RuntimeError as exc:
     print(f"bed: bed preparation failed: {exc}", file=sys.stderr)
     sys.exit(3)
-run_name = lp.run_name(p["run_name"], O.tags, f"{p['resolution']}-t{round(100 * p['asphalt_thickness_m'])}cm-seed{p['seed']}")
 
 layer_of = {}
 for layer in ("subgrade", "asphalt", "ballast", "sleepers"):

@@ -92,7 +92,7 @@ from analysis import resistance as fit_eq1
 from analysis.figures import resistance_figure
 from lib import bed, bed_ranges, bed_switches
 from lib import params as lp
-from lib import results, runner, shoulder, vtk_forces
+from lib import results, runner, shoulder, slots, vtk_forces
 
 
 def validate(p):
@@ -129,6 +129,8 @@ except lp.ParameterError as exc:
 
 run_name = lp.run_name(p["run_name"], O.tags,
                        f"{p['resolution']}-t{round(100 * p['asphalt_thickness_m'])}cm-seed{p['seed']}")
+# one of make study's shared slots (lib/slots.py; no pool outside make study: at once)
+slots.hold(f"resistance {run_name}")
 wall_start = time.time()
 try:
     model = bed.build(p, bed_cal, asphalt_cal, np.random.default_rng(p["seed"]), p["cache_dir"])

@@ -53,7 +53,7 @@ import pandas as pd
 from analysis import stress_strain
 from analysis.figures import specimen_figure
 from lib import params as lp
-from lib import results, runner
+from lib import results, runner, slots
 from lib.bonds import intact_bonds
 from lib import specimen as spec
 from lib.gradation import check_gradation
@@ -82,6 +82,8 @@ except lp.ParameterError as exc:
     sys.exit(2)
 
 run_name = lp.run_name(p["run_name"], O.tags, f"{p['resolution']}-seed{p['seed']}")
+# one of make study's shared slots (lib/slots.py; no pool outside make study: at once)
+slots.hold(f"specimen {run_name}")
 wall_start = time.time()
 rng = np.random.default_rng(p["seed"])
 model = spec.build(p, cal, rng)

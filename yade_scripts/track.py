@@ -96,7 +96,7 @@ from analysis import track as track_analysis
 from analysis.figures import track_figure
 from lib import bed, bed_switches, monitors
 from lib import params as lp
-from lib import results, runner
+from lib import results, runner, slots
 from loads import eq2
 from loads.fileformat import LoadFileError, read_load_history
 
@@ -162,6 +162,8 @@ except lp.ParameterError as exc:
 load_label = "eq2" if p["load"] == "eq2" else os.path.splitext(os.path.basename(p["load"]))[0]
 run_name = lp.run_name(p["run_name"], O.tags,
                        f"{p['resolution']}-t{round(100 * p['asphalt_thickness_m'])}cm-{load_label}-seed{p['seed']}")
+# one of make study's shared slots (lib/slots.py; no pool outside make study: at once)
+slots.hold(f"track {run_name}")
 wall_start = time.time()
 try:
     model = bed.build(p, bed_cal, asphalt_cal, np.random.default_rng(p["seed"]), p["cache_dir"])

@@ -1,0 +1,172 @@
+"""A machine-wide pool of model slots, shared by every yade run that `make study` starts.
+
+`make study` starts its experiments side by side (the specimen seeds, the resistance push, the two
+track sweeps, the closed loop of each experiment), each as its own process tree (lib.sweep ->
+yade-batch -> yade, calibration.loop -> yade), so that no core idles while one experiment's last
+run finishes. Each yade run takes one of N slots before it builds its model and holds it until the
+process ends: at most N models step at once, however many runs are waiting.
+
+The pool is named by the environment:
+
+* ``STUDY_SLOTS=DIR:N``: the pool's folder and its number of slots (make study sets it; unset, a run
+  goes at once, as when a script is run by hand or by the tests);
+* ``STUDY_SLOT_PRIORITY=P`` (default 5): a free slot goes to the waiting run with the lowest P, the
+  earliest first among equals. make study gives the longest chains of dependent runs (the resistance
+  and its loop) the lowest P, so that they do not end the study alone.
+
+A slot is an ``flock``-ed file (``DIR/slot-<i>.lock``): the kernel releases it when the process ends,
+however it ends. The waiting order is kept by ticket files (``DIR/waiting/<P>-<time>-<pid>``); a
+ticket whose process is gone is removed by the next waiter. The order is a preference, the bound is
+strict: only the first waiter tries the slots, and flock arbitrates.
+
+Pure Python (no yade), so that it is tested without YADE (tests/test_slots.py).
+"""
+import fcntl
+import os
+import sys
+import time
+
+ENV_POOL = "STUDY_SLOTS"
+ENV_PRIORITY = "STUDY_SLOT_PRIORITY"
+DEFAULT_PRIORITY = 5
+
+_held = None  # the slot this process holds: (file object, index)
+
+
+class SlotError(ValueError):
+    """A malformed pool or priority setting."""
+
+
+def parse_pool(spec):
+    """``DIR:N`` -> (DIR, N) with N >= 1; a clear error naming STUDY_SLOTS otherwise."""
+    folder, sep, count = str(spec).rpartition(":")
+    if not sep or not folder:
+        raise SlotError(f"{ENV_POOL}={spec!r}: expected DIR:N (a folder and a number of slots)")
+    try:
+        n = int(count)
+    except ValueError:
+        raise SlotError(f"{ENV_POOL}={spec!r}: the number of slots {count!r} is not an integer") from None
+    if n < 1:
+        raise SlotError(f"{ENV_POOL}={spec!r}: the number of slots must be >= 1, got {n}")
+    return folder, n
+
+
+def parse_priority(text):
+    try:
+        return int(text)
+    except (TypeError, ValueError):
+        raise SlotError(f"{ENV_PRIORITY}={text!r}: expected an integer") from None
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _queue(waiting):
+    """The live tickets, first in line first; tickets of ended processes are removed."""
+    tickets = []
+    for name in os.listdir(waiting):
+        try:
+            priority, stamp, pid = name.split("-")
+            key = (int(priority), int(stamp), int(pid))
+        except ValueError:
+            continue
+        if not _alive(key[2]):
+            try:
+                os.unlink(os.path.join(waiting, name))
+            except FileNotFoundError:
+                pass
+            continue
+        tickets.append((key, name))
+    return [name for _, name in sorted(tickets)]
+
+
+def _try_slots(folder, n):
+    for i in range(n):
+        stream = open(os.path.join(folder, f"slot-{i}.lock"), "a")
+        try:
+            fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            stream.close()
+            continue
+        return stream, i
+    return None
+
+
+def acquire(folder, n, priority=DEFAULT_PRIORITY, label="run", poll_s=0.2, stream=sys.stderr, timeout_s=None):
+    """Wait for one of the ``n`` slots of the pool in ``folder``; return (file object, index).
+
+    The slot is held while the file object is open (close it, or end the process, to free it).
+    A line goes to ``stream`` when the run has to wait, and another when it gets its slot.
+    ``timeout_s``: give up after this long (TimeoutError); None, wait as long as it takes.
+    """
+    waiting = os.path.join(folder, "waiting")
+    os.makedirs(waiting, exist_ok=True)
+    ticket = f"{int(priority):04d}-{time.time_ns():020d}-{os.getpid()}"
+    path = os.path.join(waiting, ticket)
+    open(path, "w").close()
+    start, told = time.time(), False
+    try:
+        while True:
+            queue = _queue(waiting)
+            if queue and queue[0] == ticket:
+                got = _try_slots(folder, n)
+                if got is not None:
+                    if told and stream is not None:
+                        print(f"slots: {label} got slot {got[1]} of {n} after {time.time() - start:.0f} s",
+                              file=stream, flush=True)
+                    return got
+            if timeout_s is not None and time.time() - start > timeout_s:
+                raise TimeoutError(f"slots: {label} got no slot of {n} in {folder} within {timeout_s} s")
+            if not told and stream is not None:
+                print(f"slots: {label} waits for one of {n} slots (priority {priority})", file=stream, flush=True)
+                told = True
+            time.sleep(poll_s)
+    finally:
+        try:
+            os.unlink(path)
+        except FileNotFoundError:
+            pass
+
+
+def hold(label, environ=None, stream=sys.stderr):
+    """Take a slot of the pool that ``STUDY_SLOTS`` names and keep it until the process ends.
+
+    No pool named: returns None at once. A second call in the same process keeps the slot it has.
+    Returns the slot's index.
+    """
+    global _held
+    environ = os.environ if environ is None else environ
+    spec = environ.get(ENV_POOL)
+    if not spec:
+        return None
+    if _held is not None:
+        return _held[1]
+    folder, n = parse_pool(spec)
+    priority = parse_priority(environ.get(ENV_PRIORITY, DEFAULT_PRIORITY))
+    _held = acquire(folder, n, priority, label, stream=stream)
+    return _held[1]
+
+
+def main(argv=None):
+    """``python3 -m lib.slots LABEL -- COMMAND ...``: run COMMAND holding a slot (for tests and shells)."""
+    import subprocess
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if "--" not in argv or argv.index("--") != 1 or len(argv) < 3:
+        raise SystemExit("usage: python3 -m lib.slots LABEL -- COMMAND [ARG ...]")
+    try:
+        hold(argv[0])
+    except SlotError as exc:
+        raise SystemExit(f"slots: {exc}")
+    return subprocess.call(argv[2:])
+
+
+if __name__ == "__main__":
+    sys.exit(main())
