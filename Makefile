@@ -58,14 +58,14 @@ test: deps
 
 # make study runs its steps side by side on one pool of JOBS model slots (lib/slots.py): every yade run of
 # every step waits for a slot before it builds its model, so no core idles while a step's last run finishes
-# (one step after the other, 2026-12-17: 49 min 47 s with ~50 % of it one slot idle). A step starts when the
+# (one step after the other, 2026-12-17: 49 min 47 s, a third of the slots' time idle). A step starts when the
 # steps it needs are done: resistance, thickness, speed and the loop after beds (which loads the shipped
 # 8/16/24 cm beds, or settles them with FRESH_BEDS=1 or when they are stale); the loop of each experiment
-# (its own process) after the run it starts from; report last. A free slot goes to the waiting run of the
-# longest chain first (STUDY_PRIORITY_<step>, lower first): the resistance and its two-stage loop, then the
-# 16 cm track row and its loop, then the specimen, then the speed rows, which fill the gaps. Each step's
-# lines are prefixed with its name. The wall time and where the beds came from go to
-# results/study_wall_time.json (make bench reports it).
+# (its own process) after the run it starts from; report last. A free slot goes to the waiting run with the
+# longest chain of runs still ahead of it (STUDY_PRIORITY_<step>, lower first): the resistance and its
+# two-stage loop, the 16 cm track row and its loop, the specimen seeds, the speed rows, and last the
+# specimen's loop, whose short runs fill the end. Each step's lines are prefixed with its name. The wall time
+# and where the beds came from go to results/study_wall_time.json (make bench reports it).
 STUDY_TARGETS := specimen beds resistance thickness speed loop report
 # runs a step's sweep or loop starts at once (they queue for the pool's slots): the largest table's rows
 STUDY_QUEUE := 4
@@ -76,7 +76,7 @@ STUDY_PRIORITY_loop.resistance := 0
 STUDY_PRIORITY_thickness := 1
 STUDY_PRIORITY_loop.track := 1
 STUDY_PRIORITY_specimen := 2
-STUDY_PRIORITY_loop.specimen := 2
+STUDY_PRIORITY_loop.specimen := 4
 STUDY_PRIORITY_speed := 3
 STUDY_MAKE_loop.specimen := loop LOOP_EXPERIMENTS=specimen
 STUDY_MAKE_loop.resistance := loop LOOP_EXPERIMENTS=resistance
@@ -132,19 +132,16 @@ resistance-rate: deps shipped-beds
 	mv $(RESULTS)/resistance/rate_check.json.tmp $(RESULTS)/resistance/rate_check.json
 	@cat $(RESULTS)/resistance/rate_check.json
 
-# The sweeps run as parallel single-thread yade jobs; a failed row fails the target. make study runs the two
-# side by side, on THICKNESS_JOBS and SPEED_JOBS slots.
-THICKNESS_JOBS ?= $(JOBS)
-SPEED_JOBS ?= $(JOBS)
+# The sweeps run as parallel single-thread yade jobs; a failed row fails the target.
 thickness: deps shipped-beds
 	$(PY) -m lib.sweep yade_scripts/thickness.table yade_scripts/track.py --experiment thickness \
-	    --results $(RESULTS) --jobs $(THICKNESS_JOBS) --engine $(ENGINE) resolution="'default'" experiment="'thickness'"
+	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'thickness'"
 	$(PY) -m analysis summarize-thickness $(RESULTS)/thickness --runs t8cm t16cm t24cm \
 	    --out $(RESULTS)/thickness/summary.json
 
 speed: deps shipped-beds
 	$(PY) -m lib.sweep yade_scripts/speed.table yade_scripts/track.py --experiment speed \
-	    --results $(RESULTS) --jobs $(SPEED_JOBS) --engine $(ENGINE) resolution="'default'" experiment="'speed'"
+	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'speed'"
 	$(PY) -m analysis summarize-speed $(RESULTS)/speed --runs v80kmh v120kmh v160kmh \
 	    --out $(RESULTS)/speed/summary.json
 

@@ -12,12 +12,16 @@ The pool is named by the environment:
   goes at once, as when a script is run by hand or by the tests);
 * ``STUDY_SLOT_PRIORITY=P`` (default 5): a free slot goes to the waiting run with the lowest P, the
   earliest first among equals. make study gives the longest chains of dependent runs (the resistance
-  and its loop) the lowest P, so that they do not end the study alone.
+  and its loop) the lowest P, so that they do not end the study alone;
+* ``STUDY_SLOT_GRACE_S`` (default GRACE_S): how long a slot freed by a more urgent run is kept for
+  that run's successor.
 
 A slot is an ``flock``-ed file (``DIR/slot-<i>.lock``): the kernel releases it when the process ends,
 however it ends. The waiting order is kept by ticket files (``DIR/waiting/<P>-<time>-<pid>``); a
 ticket whose process is gone is removed by the next waiter. The order is a preference, the bound is
-strict: only the first waiter tries the slots, and flock arbitrates.
+strict: only the first waiter tries the slots, and flock arbitrates. A slot freed by a more urgent run
+is left to that run's chain for GRACE_S (its next run is a few seconds away) before a less urgent
+waiter may take it: each slot file holds the priority of its last holder.
 
 Pure Python (no yade), so that it is tested without YADE (tests/test_slots.py).
 """
@@ -28,7 +32,12 @@ import time
 
 ENV_POOL = "STUDY_SLOTS"
 ENV_PRIORITY = "STUDY_SLOT_PRIORITY"
+ENV_GRACE = "STUDY_SLOT_GRACE_S"
 DEFAULT_PRIORITY = 5
+# A slot freed by a run is kept this long (s) from less urgent waiters: the next run of the same chain (a
+# step's successor, the loop's next rerun) reaches the pool 5-15 s after its predecessor ends (make, python
+# and yade start-up), and without the wait a long run of a lesser chain would take the slot for minutes.
+GRACE_S = 20.0
 
 _held = None  # the slot this process holds: (file object, index)
 
@@ -87,25 +96,50 @@ def _queue(waiting):
     return [name for _, name in sorted(tickets)]
 
 
-def _try_slots(folder, n):
+def _last_priority(stream):
+    stream.seek(0)
+    words = stream.read().split()
+    try:
+        return int(words[0])
+    except (IndexError, ValueError):
+        return None
+
+
+def _try_slots(folder, n, priority, free_since, grace_s):
+    """A free slot, locked, or None. A slot last held by a more urgent run (lower priority number) is left
+    to it for ``grace_s`` after this waiter first found it free: that run's successor (the next run of
+    the same chain, which starts a few seconds after it) takes it if it comes."""
+    now = time.time()
     for i in range(n):
-        stream = open(os.path.join(folder, f"slot-{i}.lock"), "a")
+        stream = open(os.path.join(folder, f"slot-{i}.lock"), "a+")
         try:
             fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             stream.close()
+            free_since.pop(i, None)
             continue
+        last = _last_priority(stream)
+        if last is not None and last < priority and now - free_since.setdefault(i, now) < grace_s:
+            stream.close()  # releases the lock
+            continue
+        stream.truncate(0)
+        stream.write(f"{int(priority)} {os.getpid()}\n")
+        stream.flush()
         return stream, i
     return None
 
 
-def acquire(folder, n, priority=DEFAULT_PRIORITY, label="run", poll_s=0.2, stream=sys.stderr, timeout_s=None):
+def acquire(folder, n, priority=DEFAULT_PRIORITY, label="run", poll_s=0.2, stream=sys.stderr, timeout_s=None,
+            grace_s=None):
     """Wait for one of the ``n`` slots of the pool in ``folder``; return (file object, index).
 
     The slot is held while the file object is open (close it, or end the process, to free it).
     A line goes to ``stream`` when the run has to wait, and another when it gets its slot.
     ``timeout_s``: give up after this long (TimeoutError); None, wait as long as it takes.
+    ``grace_s``: how long a slot freed by a more urgent run is kept for its successor (default GRACE_S).
     """
+    grace_s = GRACE_S if grace_s is None else grace_s
+    free_since = {}
     waiting = os.path.join(folder, "waiting")
     os.makedirs(waiting, exist_ok=True)
     ticket = f"{int(priority):04d}-{time.time_ns():020d}-{os.getpid()}"
@@ -116,7 +150,7 @@ def acquire(folder, n, priority=DEFAULT_PRIORITY, label="run", poll_s=0.2, strea
         while True:
             queue = _queue(waiting)
             if queue and queue[0] == ticket:
-                got = _try_slots(folder, n)
+                got = _try_slots(folder, n, priority, free_since, grace_s)
                 if got is not None:
                     if told and stream is not None:
                         print(f"slots: {label} got slot {got[1]} of {n} after {time.time() - start:.0f} s",
@@ -150,7 +184,11 @@ def hold(label, environ=None, stream=sys.stderr):
         return _held[1]
     folder, n = parse_pool(spec)
     priority = parse_priority(environ.get(ENV_PRIORITY, DEFAULT_PRIORITY))
-    _held = acquire(folder, n, priority, label, stream=stream)
+    try:
+        grace_s = float(environ.get(ENV_GRACE, GRACE_S))
+    except ValueError:
+        raise SlotError(f"{ENV_GRACE}={environ.get(ENV_GRACE)!r}: expected a number of seconds") from None
+    _held = acquire(folder, n, priority, label, stream=stream, grace_s=grace_s)
     return _held[1]
 
 

@@ -21,10 +21,12 @@ HOLDER = ("import sys, time; t0 = time.time(); time.sleep(float(sys.argv[2])); "
           "open(sys.argv[1], 'a').write(f'{sys.argv[3]} {t0} {time.time()}\\n')")
 
 
-def holder(pool, n, log, label, hold_s=0.4, priority=None):
+def holder(pool, n, log, label, hold_s=0.4, priority=None, grace_s=None):
     env = dict(os.environ, STUDY_SLOTS=f"{pool}:{n}")
     if priority is not None:
         env["STUDY_SLOT_PRIORITY"] = str(priority)
+    if grace_s is not None:
+        env["STUDY_SLOT_GRACE_S"] = str(grace_s)
     return subprocess.Popen([sys.executable, "-m", "lib.slots", label, "--", sys.executable, "-c", HOLDER,
                              str(log), str(hold_s), label], cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True)
 
@@ -51,9 +53,11 @@ def test_a_malformed_pool_is_refused_naming_the_variable(spec, word):
     assert word in str(info.value)
 
 
-def test_a_malformed_priority_is_refused_naming_the_variable(tmp_path):
+def test_a_malformed_priority_or_grace_is_refused_naming_the_variable(tmp_path):
     with pytest.raises(slots.SlotError, match="STUDY_SLOT_PRIORITY"):
         slots.hold("x", environ={"STUDY_SLOTS": f"{tmp_path}:1", "STUDY_SLOT_PRIORITY": "high"})
+    with pytest.raises(slots.SlotError, match="STUDY_SLOT_GRACE_S"):
+        slots.hold("x", environ={"STUDY_SLOTS": f"{tmp_path}:1", "STUDY_SLOT_GRACE_S": "soon"})
 
 
 def test_without_a_pool_a_run_goes_at_once():
@@ -80,11 +84,11 @@ def test_a_free_slot_goes_to_the_lowest_priority_number_not_to_the_first_come(tm
         def tickets():
             return len(os.listdir(pool / "waiting"))
 
-        late = holder(pool, 1, log, "speed", hold_s=0.1, priority=3)
+        late = holder(pool, 1, log, "speed", hold_s=0.1, priority=3, grace_s=0.5)
         deadline = time.time() + 30
         while tickets() < 1 and time.time() < deadline:
             time.sleep(0.05)
-        urgent = holder(pool, 1, log, "resistance", hold_s=0.1, priority=0)
+        urgent = holder(pool, 1, log, "resistance", hold_s=0.1, priority=0, grace_s=0.5)
         while tickets() < 2 and time.time() < deadline:
             time.sleep(0.05)
         assert tickets() == 2, "both runs wait in line"
@@ -113,3 +117,40 @@ def test_a_killed_holder_frees_its_slot_and_a_dead_waiters_ticket_is_skipped(tmp
     held = slots.acquire(str(pool), 1, label="test", stream=None, timeout_s=10)
     held[0].close()
     assert not (pool / "waiting" / f"0000-{0:020d}-{gone.pid}").exists()
+
+
+
+GRACE = 2.0
+
+
+def wait_for_tickets(pool, count, timeout_s=30):
+    deadline = time.time() + timeout_s
+    while len(os.listdir(pool / "waiting")) < count and time.time() < deadline:
+        time.sleep(0.05)
+    assert len(os.listdir(pool / "waiting")) == count
+
+
+def test_a_slot_freed_by_an_urgent_run_waits_for_its_successor_not_for_the_lesser_waiter(tmp_path):
+    pool, log = tmp_path / "pool", tmp_path / "log"
+    held = slots.acquire(str(pool), 1, priority=0, label="resistance", stream=None, timeout_s=10)
+    lesser = holder(pool, 1, log, "speed", hold_s=0.1, priority=3, grace_s=GRACE)
+    wait_for_tickets(pool, 1)
+    held[0].close()  # the resistance run ends ...
+    time.sleep(0.8)  # ... and its loop's first run reaches the pool a moment later
+    successor = holder(pool, 1, log, "loop", hold_s=0.1, priority=0, grace_s=GRACE)
+    assert successor.wait(timeout=30) == 0 and lesser.wait(timeout=60) == 0
+    spans = intervals(log)
+    assert spans["loop"][1] <= spans["speed"][0], "the chain's next run took the slot, not the waiting speed row"
+    # the loop run was urgent too: the speed row waited the grace after it, then took the slot
+    assert GRACE - 0.3 <= spans["speed"][0] - spans["loop"][1] <= GRACE + 3.0
+
+
+def test_without_a_successor_the_lesser_waiter_takes_the_slot_after_the_grace(tmp_path):
+    pool, log = tmp_path / "pool", tmp_path / "log"
+    held = slots.acquire(str(pool), 1, priority=0, label="resistance", stream=None, timeout_s=10)
+    lesser = holder(pool, 1, log, "speed", hold_s=0.1, priority=3, grace_s=GRACE)
+    wait_for_tickets(pool, 1)
+    held[0].close()
+    released = time.time()
+    assert lesser.wait(timeout=60) == 0
+    assert GRACE - 0.3 <= intervals(log)["speed"][0] - released <= GRACE + 3.0

@@ -55,7 +55,8 @@ def study(tmp_path, targets, jobs=2, fail=""):
     fake.write_text(FAKE_PY.format(python=sys.executable, root=ROOT))
     fake.chmod(0o755)
     log = tmp_path / "steps.jsonl"
-    env = dict(os.environ, FAKE_PY_LOG=str(log), FAKE_PY_FAIL=fail)
+    # a short grace (lib/slots.py GRACE_S): the fake runs' successors come at once; tests/test_slots.py checks it
+    env = dict(os.environ, FAKE_PY_LOG=str(log), FAKE_PY_FAIL=fail, STUDY_SLOT_GRACE_S="0.3")
     env.pop("STUDY_SLOTS", None)
     out = subprocess.run(["make", "--no-print-directory", "-C", ROOT, "study", f"PY={fake}", f"JOBS={jobs}",
                           f"RESULTS={tmp_path / 'results'}", f"STUDY_TARGETS={targets}", "FRESH_BEDS=1"],
@@ -100,7 +101,10 @@ def test_the_steps_run_side_by_side_each_after_what_it_needs_on_one_pool(tmp_pat
     assert most_at_once(held) == 2, "two slots, both used"
     # under the pool a step starts its runs at once (they queue for the slots)
     assert all(steps[n]["jobs"] == 4 for n in ("specimen", "bed", "resistance", "thickness", "speed"))
-    assert int(steps["resistance"]["priority"]) < int(steps["thickness"]["priority"]) < int(steps["speed"]["priority"])
+    # the longest chain first, the specimen loop's short runs last
+    priority = {n: int(s["priority"]) for n, s in steps.items()}
+    assert priority["resistance"] < priority["thickness"] < priority["specimen"] < priority["speed"] \
+        < priority["loop.specimen"]
     assert steps["loop.resistance"]["priority"] == steps["resistance"]["priority"]
     record = json.loads((tmp_path / "results" / "study_wall_time.json").read_text())
     assert record["targets"] == ALL and record["slots"] == 2
