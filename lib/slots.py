@@ -62,19 +62,35 @@ def parse_pool(spec):
 
 def parse_priority(text):
     try:
-        return int(text)
+        value = int(text)
     except (TypeError, ValueError):
-        raise SlotError(f"{ENV_PRIORITY}={text!r}: expected an integer") from None
+        raise SlotError(f"{ENV_PRIORITY}={text!r}: expected an integer >= 0") from None
+    if value < 0:
+        raise SlotError(f"{ENV_PRIORITY}={text!r}: expected an integer >= 0")
+    return value
 
 
-def _alive(pid):
+def _started_after(pid, stamp_ns):
+    """Did process ``pid`` start after the time ``stamp_ns`` (its ticket is then another's, pid reused)?"""
+    try:
+        with open(f"/proc/{pid}/stat") as stream:
+            ticks = int(stream.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/stat") as stream:
+            boot = next(int(line.split()[1]) for line in stream if line.startswith("btime "))
+    except (OSError, ValueError, IndexError, StopIteration):
+        return False
+    return boot + ticks / os.sysconf("SC_CLK_TCK") > stamp_ns * 1e-9 + 2.0
+
+
+def _alive(pid, stamp_ns=None):
+    """Is the ticket's process still there (and the same process, not a later one with its pid)?"""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:
-        return True
-    return True
+        pass
+    return stamp_ns is None or not _started_after(pid, stamp_ns)
 
 
 def _queue(waiting):
@@ -86,7 +102,7 @@ def _queue(waiting):
             key = (int(priority), int(stamp), int(pid))
         except ValueError:
             continue
-        if not _alive(key[2]):
+        if not _alive(key[2], key[1]):
             try:
                 os.unlink(os.path.join(waiting, name))
             except FileNotFoundError:
@@ -140,6 +156,7 @@ def acquire(folder, n, priority=DEFAULT_PRIORITY, label="run", poll_s=0.2, strea
     """
     grace_s = GRACE_S if grace_s is None else grace_s
     free_since = {}
+    priority = parse_priority(priority)
     waiting = os.path.join(folder, "waiting")
     os.makedirs(waiting, exist_ok=True)
     ticket = f"{int(priority):04d}-{time.time_ns():020d}-{os.getpid()}"

@@ -56,6 +56,8 @@ def test_a_malformed_pool_is_refused_naming_the_variable(spec, word):
 def test_a_malformed_priority_or_grace_is_refused_naming_the_variable(tmp_path):
     with pytest.raises(slots.SlotError, match="STUDY_SLOT_PRIORITY"):
         slots.hold("x", environ={"STUDY_SLOTS": f"{tmp_path}:1", "STUDY_SLOT_PRIORITY": "high"})
+    with pytest.raises(slots.SlotError, match="STUDY_SLOT_PRIORITY"):  # a ticket name holds no sign
+        slots.hold("x", environ={"STUDY_SLOTS": f"{tmp_path}:1", "STUDY_SLOT_PRIORITY": "-1"})
     with pytest.raises(slots.SlotError, match="STUDY_SLOT_GRACE_S"):
         slots.hold("x", environ={"STUDY_SLOTS": f"{tmp_path}:1", "STUDY_SLOT_GRACE_S": "soon"})
 
@@ -114,9 +116,17 @@ def test_a_killed_holder_frees_its_slot_and_a_dead_waiters_ticket_is_skipped(tmp
     gone = subprocess.Popen([sys.executable, "-c", "pass"])
     gone.wait()
     (pool / "waiting" / f"0000-{0:020d}-{gone.pid}").touch()
-    held = slots.acquire(str(pool), 1, label="test", stream=None, timeout_s=10)
-    held[0].close()
-    assert not (pool / "waiting" / f"0000-{0:020d}-{gone.pid}").exists()
+    # and one whose pid now belongs to a process that started after the ticket was written
+    later = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        reused = pool / "waiting" / f"0000-{time.time_ns() - 60 * 10**9:020d}-{later.pid}"
+        reused.touch()
+        held = slots.acquire(str(pool), 1, label="test", stream=None, timeout_s=10)
+        held[0].close()
+    finally:
+        later.kill()
+        later.wait()
+    assert not (pool / "waiting" / f"0000-{0:020d}-{gone.pid}").exists() and not reused.exists()
 
 
 
