@@ -58,7 +58,7 @@ test: deps
 
 # make study runs its steps side by side on one pool of JOBS model slots (lib/slots.py): every yade run of
 # every step waits for a slot before it builds its model, so no core idles while a step's last run finishes
-# (one step after the other, 2026-12-17: 49 min 47 s, a third of the slots' time idle). A step starts when the
+# (one step after the other, each step's last run ran beside an idle slot). A step starts when the
 # steps it needs are done: resistance, thickness, speed and the loop after beds (which loads the shipped
 # 8/16/24 cm beds, or settles them with FRESH_BEDS=1 or when they are stale); the loop of each experiment
 # (its own process) after the run it starts from; report last. A free slot goes to the waiting run with the
