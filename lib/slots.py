@@ -112,13 +112,14 @@ def _queue(waiting):
     return [name for _, name in sorted(tickets)]
 
 
-def _last_priority(stream):
+def _last_holder(stream):
+    """(priority, the file's text) of the slot's last holder; priority None if it had none."""
     stream.seek(0)
-    words = stream.read().split()
+    text = stream.read()
     try:
-        return int(words[0])
+        return int(text.split()[0]), text
     except (IndexError, ValueError):
-        return None
+        return None, text
 
 
 def _try_slots(folder, n, priority, free_since, grace_s):
@@ -132,10 +133,10 @@ def _try_slots(folder, n, priority, free_since, grace_s):
             fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             stream.close()
-            free_since.pop(i, None)
             continue
-        last = _last_priority(stream)
-        if last is not None and last < priority and now - free_since.setdefault(i, now) < grace_s:
+        last, text = _last_holder(stream)
+        # the grace runs from when this waiter first saw the slot free after *this* holder (its pid in the text)
+        if last is not None and last < priority and now - free_since.setdefault((i, text), now) < grace_s:
             stream.close()  # releases the lock
             continue
         stream.truncate(0)
