@@ -201,12 +201,11 @@ def hold(label, environ=None, stream=sys.stderr):
     if _held is not None:
         return _held[1]
     folder, n = parse_pool(spec)
-    priority = parse_priority(environ.get(ENV_PRIORITY, DEFAULT_PRIORITY))
     try:
         grace_s = float(environ.get(ENV_GRACE, GRACE_S))
     except ValueError:
         raise SlotError(f"{ENV_GRACE}={environ.get(ENV_GRACE)!r}: expected a number of seconds") from None
-    _held = acquire(folder, n, priority, label, stream=stream, grace_s=grace_s)
+    _held = acquire(folder, n, environ.get(ENV_PRIORITY, DEFAULT_PRIORITY), label, stream=stream, grace_s=grace_s)
     return _held[1]
 
 

@@ -10,13 +10,11 @@ import sys
 import time
 
 import pytest
+from conftest import ROOT, most_at_once
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
+from lib import slots
 
-from lib import slots  # noqa: E402
-
-# a holder: writes "<label> <start> <end>" (wall clock, s) after holding its slot for HOLD_S
+# a holder: writes "<label> <start> <end>" (wall clock, s) after holding its slot for hold_s
 HOLDER = ("import sys, time; t0 = time.time(); time.sleep(float(sys.argv[2])); "
           "open(sys.argv[1], 'a').write(f'{sys.argv[3]} {t0} {time.time()}\\n')")
 
@@ -36,13 +34,14 @@ def intervals(log):
     return {label: (float(a), float(b)) for label, a, b in rows}
 
 
-def most_at_once(spans):
-    events = sorted([(a, 1) for a, _ in spans] + [(b, -1) for _, b in spans], key=lambda e: (e[0], e[1]))
-    now = best = 0
-    for _, step in events:
-        now += step
-        best = max(best, now)
-    return best
+GRACE = 2.0
+
+
+def wait_for_tickets(pool, count, timeout_s=30):
+    deadline = time.time() + timeout_s
+    while len(os.listdir(pool / "waiting")) < count and time.time() < deadline:
+        time.sleep(0.05)
+    assert len(os.listdir(pool / "waiting")) == count
 
 
 @pytest.mark.parametrize("spec, word", [("nocolon", "DIR:N"), ("/tmp/x:0", ">= 1"), ("/tmp/x:two", "integer"),
@@ -83,17 +82,10 @@ def test_a_free_slot_goes_to_the_lowest_priority_number_not_to_the_first_come(tm
     pool, log = tmp_path / "pool", tmp_path / "log"
     held = slots.acquire(str(pool), 1, label="test", stream=None, timeout_s=10)  # the only slot
     try:
-        def tickets():
-            return len(os.listdir(pool / "waiting"))
-
         late = holder(pool, 1, log, "speed", hold_s=0.1, priority=3, grace_s=0.5)
-        deadline = time.time() + 30
-        while tickets() < 1 and time.time() < deadline:
-            time.sleep(0.05)
+        wait_for_tickets(pool, 1)
         urgent = holder(pool, 1, log, "resistance", hold_s=0.1, priority=0, grace_s=0.5)
-        while tickets() < 2 and time.time() < deadline:
-            time.sleep(0.05)
-        assert tickets() == 2, "both runs wait in line"
+        wait_for_tickets(pool, 2)  # both runs wait in line
     finally:
         held[0].close()
     assert late.wait(timeout=30) == 0 and urgent.wait(timeout=30) == 0
@@ -128,16 +120,6 @@ def test_a_killed_holder_frees_its_slot_and_a_dead_waiters_ticket_is_skipped(tmp
         later.wait()
     assert not (pool / "waiting" / f"0000-{0:020d}-{gone.pid}").exists() and not reused.exists()
 
-
-
-GRACE = 2.0
-
-
-def wait_for_tickets(pool, count, timeout_s=30):
-    deadline = time.time() + timeout_s
-    while len(os.listdir(pool / "waiting")) < count and time.time() < deadline:
-        time.sleep(0.05)
-    assert len(os.listdir(pool / "waiting")) == count
 
 
 def test_a_slot_freed_by_an_urgent_run_waits_for_its_successor_not_for_the_lesser_waiter(tmp_path):

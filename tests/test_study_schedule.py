@@ -14,8 +14,7 @@ import sys
 import textwrap
 
 import pytest
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from conftest import ROOT, most_at_once
 
 FAKE_PY = textwrap.dedent("""\
     #!{python}
@@ -67,15 +66,6 @@ def study(tmp_path, targets, jobs=2, fail=""):
             record = json.loads(line)
             steps[record["step"]] = record
     return out, steps
-
-
-def most_at_once(spans):
-    events = sorted([(a, 1) for a, _ in spans] + [(b, -1) for _, b in spans], key=lambda e: (e[0], e[1]))
-    now = best = 0
-    for _, step in events:
-        now += step
-        best = max(best, now)
-    return best
 
 
 @pytest.fixture(autouse=True)
