@@ -86,7 +86,10 @@ def run_sampled(sample, finished, sample_steps, max_steps, progress=None, progre
     sample : callable () -> dict
         Values to record now (one row of series.csv).
     finished : callable (list of dict) -> bool
-    sample_steps, max_steps : int
+    sample_steps : int or callable () -> int
+        Steps between samples; a callable is asked again after every sample (a
+        run whose timestepper changes dt can keep an even spacing in time or strain).
+    max_steps : int
     progress : Progress or None
     progress_of : callable (row) -> (text, fraction done)
     region : (lower_xy, upper_xy, bodies) or None
@@ -114,6 +117,8 @@ def run_sampled(sample, finished, sample_steps, max_steps, progress=None, progre
             rows.append(row)
             if progress is not None and progress_of is not None:
                 progress.update(*progress_of(row))
+            if callable(sample_steps):
+                engine.iterPeriod = max(1, int(sample_steps()))
             if finished(rows):
                 O.pause()
             elif O.iter >= max_steps:
@@ -123,7 +128,8 @@ def run_sampled(sample, finished, sample_steps, max_steps, progress=None, progre
             O.pause()
 
     builtins._lib_runner_tick = tick
-    engine = PyRunner(iterPeriod=int(sample_steps), command="_lib_runner_tick()", label="sampler")
+    first = sample_steps() if callable(sample_steps) else sample_steps
+    engine = PyRunner(iterPeriod=max(1, int(first)), command="_lib_runner_tick()", label="sampler")
     O.engines = O.engines + [engine]
     try:
         if not finished(rows):

@@ -30,14 +30,17 @@ COARSE_MAX_MM = 19.0
 
 # Resolutions: the fine-sphere radius sets the particle count; the coarse clumps
 # follow the gradation (their number is fixed by the physics, not the resolution).
+# density_scaling: the masses' factor where the script's is 0 (see yade_scripts/specimen.py). Smoke
+# keeps 4: at 16 its coarse packing rang at the platens' start (seed 7 stopped after a 0.08 MPa
+# seating transient at strain 0.003, no bond broken); paper: 16 as default, not run.
 RESOLUTIONS = {
-    "smoke": {"fine_radius_m": 1.4e-3, "coarse_disks": 4},
-    "default": {"fine_radius_m": 0.75e-3, "coarse_disks": 6},
+    "smoke": {"fine_radius_m": 1.4e-3, "coarse_disks": 4, "density_scaling": 4.0},
+    "default": {"fine_radius_m": 0.75e-3, "coarse_disks": 6, "density_scaling": 16.0},
     # 0.42 mm gives ~4400 fine spheres, the paper's 4427; the paper's 912 "clump
     # elements" cannot be 5-20 mm clumps in a 50 x 100 mm section (they would
     # need ~7 times its area), so 912 is read as the number of disks making up
     # the coarse clumps: ~30 clumps of 30 disks.
-    "paper": {"fine_radius_m": 0.42e-3, "coarse_disks": 30},
+    "paper": {"fine_radius_m": 0.42e-3, "coarse_disks": 30, "density_scaling": 16.0},
 }
 
 
@@ -128,3 +131,20 @@ def build(p, cal, rng):
         "solid_area_fraction": solid / (WIDTH_M * HEIGHT_M), "bonds": bond_counts,
         "mean_fine_diameter_m": thickness, "height_m": y_high - y_low,
     }
+
+
+def scale_density(model, factor):
+    """Multiply the masses and inertias of the specimen's particles by ``factor`` (density scaling).
+
+    A quasi-static test may trade inertia for time: the critical step grows as
+    sqrt(factor), and so does the inertial number, which the script reports
+    with the scaled density (it must stay below 1e-3). The platens are driven
+    at a prescribed speed, so their mass does not matter; gravity is off, so
+    no weight changes.
+    """
+    if factor == 1.0:
+        return
+    for i in model["fine_ids"] + model["clump_ids"]:
+        state = O.bodies[i].state
+        state.mass *= factor
+        state.inertia = state.inertia * factor

@@ -76,15 +76,13 @@ def test_bad_measured_argument_is_refused_before_any_run(tmp_path):
 @requires_yade
 def test_loop_finds_an_undeclared_rate_effect_in_the_specimen(tmp_path):
     # "measured": the smoke specimen with shear creep at eta = 500 N s/m (off the loop's scan grid).
-    # Every run here, the "measured" one and the loop's, is loaded at 3/s rather than the script's
-    # 1/s: a third of the steps, and the inertial number (2-3e-4 at smoke) stays below 1e-3.
     made = run_yade("yade_scripts/specimen.py", "resolution=smoke", f"results_dir={tmp_path / 'lab'}",
-                    "run_name=hidden", "bond_viscosity=500.0", "strain_rate=3.0", timeout=600)
+                    "run_name=hidden", "bond_viscosity=500.0", timeout=600)
     _ok(made)
     measured = tmp_path / "lab" / "specimen" / "hidden" / "series.csv"
     out = subprocess.run([sys.executable, "-m", "calibration.loop", "--experiments", "specimen", "--resolution",
                           "smoke", "--results", str(tmp_path / "results"), "--measured", f"specimen={measured}",
-                          "--jobs", "2", "--max-runs", "2", "--set=strain_rate=3.0"],
+                          "--jobs", "2", "--max-runs", "2"],
                          capture_output=True, text=True, cwd=ROOT, timeout=1500)
     _ok(out)
     record = json.loads((tmp_path / "results" / "loop" / "specimen.json").read_text())

@@ -361,11 +361,9 @@ SMOKE = ("resolution='smoke'",)
 def test_slurm_array_gives_the_local_engine_results(cluster, tmp_path):
     table = tmp_path / "seeds.table"
     table.write_text("description seed\nseed1 1\nseed2 2\n")
-    # loaded at 3/s (a third of the script's steps; still quasi-static): the engines must agree at any rate
-    fast = (*SMOKE, "strain_rate=3.0")
-    local = sweep_cmd(cluster, table, "yade_scripts/specimen.py", "specimen", tmp_path / "local", *fast)
+    local = sweep_cmd(cluster, table, "yade_scripts/specimen.py", "specimen", tmp_path / "local", *SMOKE)
     assert local.returncode == 0, local.stdout + local.stderr
-    array = sweep_cmd(cluster, table, "yade_scripts/specimen.py", "specimen", tmp_path / "slurm", *fast,
+    array = sweep_cmd(cluster, table, "yade_scripts/specimen.py", "specimen", tmp_path / "slurm", *SMOKE,
                       "--engine", "slurm", "--poll", "1")
     assert array.returncode == 0, array.stdout + array.stderr
     assert "--array=0-1" in array.stdout and "2 task(s)" in array.stdout

@@ -30,8 +30,7 @@ def test_a_failing_row_fails_the_sweep_and_is_named(tmp_path):
     table = tmp_path / "two.table"
     table.write_text("description dt_safety\ngood 0.7\nboom 40\n")
     out = subprocess.run([sys.executable, "-m", "lib.sweep", str(table), "yade_scripts/specimen.py",
-                          "--experiment", "specimen", "--results", str(tmp_path / "results"), "resolution='smoke'",
-                          "strain_rate=3.0"],  # a third of the good row's steps (still quasi-static)
+                          "--experiment", "specimen", "--results", str(tmp_path / "results"), "resolution='smoke'"],
                          capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert out.returncode != 0
     assert "boom" in out.stderr and "FAILED" in out.stderr

@@ -7,7 +7,18 @@ has fallen to ``stop_fraction`` of its peak, so the post-peak branch is recorded
 Stress is the mean platen reaction over (width x out-of-plane thickness), strain
 the platen travel over the initial height. The loading rate is far above the
 laboratory's but keeps the inertial number below 1e-3 (reported), so the test is
-quasi-static; no density scaling is used.
+quasi-static.
+
+Density scaling (``density_scaling``; 0, the default, takes the resolution's:
+16 at default and paper, 4 at smoke, lib/specimen.py): the particles' masses and
+inertias are multiplied by it, so the critical step, and the step, grow by its
+square root (4x fewer steps at 16) and the inertial number by the same factor
+(at the peak ~1.6e-4 at default, ~1.5e-4 at smoke; the summary reports it with
+the scaled density and the factor used). Forces, strengths and the bond viscosity's time scale are untouched.
+Measured at default resolution, seeds 1-4 (mean peak, paired against 1): 5.52 MPa
+unscaled, 5.67 at 4, 5.47 at 16, 5.89 at 64; each seed moves by 1-9 % at any
+factor (another path of the same chaotic failure), so 16 is within the seeds'
+noise while 64 raises three of the four peaks by ~0.5 MPa.
 
 Run:   yade -n -x yade_scripts/specimen.py [name=value ...]
 Batch: yade-batch -j 2 --job-threads 1 TABLE yade_scripts/specimen.py
@@ -37,6 +48,7 @@ readParamsFromTable(
     bond_range=1.2,  # initial neighbours closer than this x (R1+R2) are bonded
     bond_viscosity=0.0,  # N*s/m; > 0 switches on the Maxwell shear element (loading-rate dependence); 0 = baseline
     dt_safety=0.7,  # timestep / critical timestep (GlobalStiffnessTimeStepper)
+    density_scaling=0.0,  # particle masses and inertias x this, 0 = the resolution's (dt x sqrt of it; see the docstring)
     local_damping=0.3,  # Cundall non-viscous damping (quasi-static test)
     sample_strain=2.5e-4,  # strain between samples in series.csv
     calibration="calibration/specimen/parameters.json",  # calibrated micro-parameters
@@ -65,6 +77,8 @@ def validate(p):
     lp.integer(p, "n_shapes", minimum=1)
     lp.integer(p, "bench_bare_steps", minimum=0)
     lp.positive(p, "strain_rate", "max_strain", "bond_range", "dt_safety", "sample_strain")
+    lp.require(p["density_scaling"] == 0 or p["density_scaling"] >= 1.0, "density_scaling",
+               f"must be 0 (the resolution's) or >= 1 (1 = none), got {p['density_scaling']}")
     lp.non_negative(p, "bond_viscosity", "local_damping", "bearing_stress_MPa")
     lp.fraction(p, "stop_fraction", "coarse_area_fraction")
     lp.require(p["bond_range"] >= 1.0, "bond_range", f"must be >= 1, got {p['bond_range']}")
@@ -94,8 +108,20 @@ platen_speed = 0.5 * p["strain_rate"] * model["height_m"]  # each platen, toward
 top.state.vel = (0, -platen_speed, 0)
 bottom.state.vel = (0, platen_speed, 0)
 bonds_initial = sum(model["bonds"].values())
-O.step()  # the timestepper sets dt from the bonded stiffness
-sample_steps = max(1, int(round(p["sample_strain"] / (p["strain_rate"] * O.dt))))
+density_scaling = p["density_scaling"] or spec.RESOLUTIONS[p["resolution"]]["density_scaling"]
+spec.scale_density(model, density_scaling)
+# the timestepper starts from defaultDt (it skips contacts without force: every bond at first) and
+# raises dt by <= 5 % per update as the bonds take load
+O.step()
+
+
+def sample_steps():
+    # from the present dt: the timestepper raises it while the bonds take load (x6 over the first
+    # ~2000 steps with density scaling), and the samples keep sample_strain apart all the same
+    return max(1, int(round(p["sample_strain"] / (p["strain_rate"] * O.dt))))
+
+
+sample_steps_at_start = sample_steps()
 if p["bench_bare_steps"]:
     # The same bodies and engines, loaded the same way, without our sampling or Python.
     bare_start = time.time()
@@ -163,7 +189,9 @@ versus_lab = stress_strain.compare_with_reference(lab["strain"], lab["stress_MPa
 secant_modulus = stress_strain.secant_modulus_at_half_peak(series["strain"], series["stress_MPa"])
 mortar_density = cal["mortar_density_kg_m3"]
 mean_stress = 0.5 * fit["peak_stress_MPa"] * 1e6  # plane mean stress at the peak of a uniaxial test
-inertial_number = p["strain_rate"] * model["mean_fine_diameter_m"] * math.sqrt(mortar_density / mean_stress)
+# with the density as the dynamics sees it: scaled masses raise the inertial number by sqrt(scaling)
+inertial_number = p["strain_rate"] * model["mean_fine_diameter_m"] * math.sqrt(
+    density_scaling * mortar_density / mean_stress)
 summary = {
     "experiment": "specimen", "run": run_name, "resolution": p["resolution"], "seed": p["seed"],
     "peak_stress_MPa": fit["peak_stress_MPa"], "strain_at_peak": fit["strain_at_peak"],
@@ -176,6 +204,7 @@ summary = {
     "solid_area_fraction": model["solid_area_fraction"],
     "bonds_initial": model["bonds"], "bonds_broken_at_end": int(rows[-1]["broken_bonds"]),
     "thickness_m": model["thickness_m"], "dt_s": O.dt, "dt_over_critical": p["dt_safety"],
+    "density_scaling": density_scaling,
     "inertial_number_at_peak": inertial_number,
     "steps": int(rows[-1]["iteration"]), "wall_time_s": time.time() - wall_start,
     "build_time_s": loop_start - wall_start, "loop_time_s": loop_time,
@@ -188,7 +217,8 @@ with results.RunFolder(p["results_dir"], "specimen", run_name) as out:
     out.write_csv("series.csv", series)
     out.write_json("params.json", {"parameters": p, "calibration": cal, "derived": {
         "fine_radius_m": model["fine_radius_m"], "thickness_m": model["thickness_m"],
-        "platen_speed_m_s": platen_speed, "sample_steps": sample_steps}, "provenance": results.provenance()})
+        "platen_speed_m_s": platen_speed, "density_scaling": density_scaling, "sample_steps_at_start": sample_steps_at_start,
+        "sample_steps_at_end": sample_steps()}, "provenance": results.provenance()})
     out.write_json("summary.json", summary)
     specimen_figure(series, lab, fit, out.file("specimen.png"), title=f"specimen {run_name}")
 print(f"specimen: peak {fit['peak_stress_MPa']:.3f} MPa at strain {fit['strain_at_peak']:.4f}; "
