@@ -92,7 +92,7 @@ from analysis import resistance as fit_eq1
 from analysis.figures import resistance_figure
 from lib import bed, bed_ranges, bed_switches
 from lib import params as lp
-from lib import results, runner, shoulder, slots, vtk_forces
+from lib import planar_rotation, results, runner, shoulder, slots, vtk_forces
 
 
 def validate(p):
@@ -139,6 +139,10 @@ except RuntimeError as exc:
     sys.exit(3)
 build_time = time.time() - wall_start
 bed.integrator().damping = p["local_damping"]
+# clumps turn about z only, with their moment about z (YADE used a principal moment of the clump's
+# own frame, in the plane for ~40 % of them); the stepper's critical step follows (lib/planar_rotation.py)
+planar_rotation.use_moment_about_z()
+planar_rotation.refresh_timestep()
 
 rail_panel = bed_switches.apply_rail_panel_load(model, p["rail_panel_load_kN"], p["settle_unbalanced"])
 sleeper = O.bodies[model["middle_sleeper"]]

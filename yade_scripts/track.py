@@ -96,7 +96,7 @@ from analysis import track as track_analysis
 from analysis.figures import track_figure
 from lib import bed, bed_switches, monitors
 from lib import params as lp
-from lib import results, runner, slots
+from lib import planar_rotation, results, runner, slots
 from loads import eq2
 from loads.fileformat import LoadFileError, read_load_history
 
@@ -173,6 +173,10 @@ except RuntimeError as exc:
 build_time = time.time() - wall_start
 bed.integrator().damping = p["local_damping"]
 bed.set_absorbing(True)
+# clumps turn about z only, with their moment about z (YADE used a principal moment of the clump's
+# own frame, in the plane for ~40 % of them); the stepper's critical step follows (lib/planar_rotation.py)
+planar_rotation.use_moment_about_z()
+planar_rotation.refresh_timestep()
 
 sleeper_id = model["middle_sleeper"]
 regions = monitors.track_regions(model, p["monitor_radius_m"])
