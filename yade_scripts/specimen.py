@@ -14,11 +14,12 @@ Density scaling (``density_scaling``; 0, the default, takes the resolution's:
 inertias are multiplied by it, so the critical step, and the step, grow by its
 square root (4x fewer steps at 16) and the inertial number by the same factor
 (at the peak ~1.6e-4 at default, ~1.5e-4 at smoke; the summary reports it with
-the scaled density and the factor used). Forces, strengths and the bond viscosity's time scale are untouched.
-Measured at default resolution, seeds 1-4 (mean peak, paired against 1): 5.52 MPa
-unscaled, 5.67 at 4, 5.47 at 16, 5.89 at 64; each seed moves by 1-9 % at any
-factor (another path of the same chaotic failure), so 16 is within the seeds'
-noise while 64 raises three of the four peaks by ~0.5 MPa.
+the scaled density, and the factor used). Forces, strengths and the bond
+viscosity's time scale are untouched. Measured at default resolution, seeds 1-4
+(mean peak; samples every 568 steps, as before the even spacing below): 5.52 MPa
+unscaled, 5.67 at 4, 5.47 at 16 (5.49 evenly sampled), 5.89 at 64; each seed
+moves by 1-9 % at any factor (another path of the same chaotic failure), so 16
+is within the seeds' noise while 64 raises three of the four peaks by ~0.5 MPa.
 
 Run:   yade -n -x yade_scripts/specimen.py [name=value ...]
 Batch: yade-batch -j 2 --job-threads 1 TABLE yade_scripts/specimen.py
