@@ -64,14 +64,19 @@ def use_moment_about_z():
     return len(clumps)
 
 
-def refresh_timestep():
+def refresh_timestep(safety=None):
     """One step in which the GlobalStiffnessTimeStepper sets dt from the bodies as they are now.
 
     The stepper raises dt by at most 5 % per update (every ``timeStepUpdateInterval``
     steps); here its ramp is lifted for one update, so a run that fixes dt from
     ``O.dt`` right after (the track runs) takes the stepper's present value.
+    ``safety`` (timestep / critical timestep), if given, replaces the stepper's
+    coefficient from here on: a run on a settled bed takes its own margin, while the
+    bed's settling margin stays in the bed's cache key.
     """
     stepper = next(e for e in O.engines if e.__class__.__name__ == "GlobalStiffnessTimeStepper")
+    if safety is not None:
+        stepper.timestepSafetyCoefficient = safety
     interval = stepper.timeStepUpdateInterval
     stepper.timeStepUpdateInterval = 1
     stepper.previousDt = 1.0  # the next update takes the computed dt, not 1.05 x the last one

@@ -69,7 +69,8 @@ readParamsFromTable(
     settle_unbalanced=0.01,  # settling ends below this unbalanced-force ratio ...
     settle_velocity_m_s=2e-3,  # ... or once the rms particle velocity is below this (kinetic-energy criterion)
     settle_max_steps=400000,
-    dt_safety=0.7,  # timestep / critical timestep
+    dt_safety=0.7,  # timestep / critical timestep while a fresh bed settles (it keys the settled beds)
+    run_dt_safety=0.9,  # timestep / critical timestep during the push (the docstring says why 0.9)
     local_damping=0.3,  # Cundall non-viscous damping: the test is quasi-static
     bed_calibration="calibration/bed/parameters.json",
     asphalt_calibration="calibration/specimen/parameters.json",
@@ -100,7 +101,7 @@ def validate(p):
     lp.integer(p, "seed", minimum=0)
     lp.integer(p, "settle_max_steps", minimum=1)
     lp.positive(p, "asphalt_thickness_m", "push_speed_m_s", "max_displacement_mm", "sample_displacement_mm",
-                "settle_unbalanced", "settle_velocity_m_s", "dt_safety")
+                "settle_unbalanced", "settle_velocity_m_s", "dt_safety", "run_dt_safety")
     lp.non_negative(p, "local_damping", "rail_panel_load_kN")
     lp.positive(p, "shoulder_mobilisation_mm")
     lo, hi = shoulder.PRESSURE_COEFFICIENT_BOUNDS
@@ -142,7 +143,7 @@ bed.integrator().damping = p["local_damping"]
 # clumps turn about z only, with their moment about z (YADE used a principal moment of the clump's
 # own frame, in the plane for ~40 % of them); the stepper's critical step follows (lib/planar_rotation.py)
 planar_rotation.use_moment_about_z()
-planar_rotation.refresh_timestep()
+planar_rotation.refresh_timestep(p["run_dt_safety"])
 
 rail_panel = bed_switches.apply_rail_panel_load(model, p["rail_panel_load_kN"], p["settle_unbalanced"])
 sleeper = O.bodies[model["middle_sleeper"]]
@@ -253,7 +254,7 @@ summary = {
     "sleeper_uplift_stiffness_kN_mm": p["sleeper_uplift_stiffness_kN_mm"],
     "uplift_restraint_max_kN": float(series["uplift_restraint_kN"].max()),
     "uplift_restraint_cap_kN": bed_ranges.UPLIFT_RESTRAINT_CAP_KN,
-    "settle_steps": model.get("settle_steps"), "dt_s": O.dt, "dt_over_critical": p["dt_safety"],
+    "settle_steps": model.get("settle_steps"), "dt_s": O.dt, "dt_over_critical": p["run_dt_safety"],
     "steps": int(rows[-1]["iteration"]), "build_time_s": build_time, "loop_time_s": loop_time,
     "wall_time_s": time.time() - wall_start,
     "particle_steps_per_s": (model["n_ballast"] + model["n_asphalt"] + model["n_subgrade"] + model["n_sleepers"])

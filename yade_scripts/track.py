@@ -27,8 +27,18 @@ and the vertical stress from the contacts whose contact point lies inside the
 circle, sigma_yy = sum(f_y l_y) / (pi r^2 t), compressive positive (l: branch
 vector between the two particles' centres). For the sleeper, the "stress" is
 the mean contact pressure on its base, the vertical contact force over
-(bottom width x t). Sampling every ``sample_period_s`` (default 1e-4 s, so the
-spectrum reaches 5 kHz).
+(bottom width x t). Sampling every whole number of steps that is not longer
+than ``sample_period_s`` (default 1e-4 s, so the spectrum reaches at least 5 kHz;
+the period used is summary.json's ``sample_period_s``).
+
+Timestep: fixed at ``run_dt_safety`` x the critical step of YADE's
+GlobalStiffnessTimeStepper on the settled bed (``dt_safety`` is the fresh bed's
+settling margin and keys the settled beds). The stepper's estimate is set by
+the rotation of the smallest ballast clumps and does not fall under the load:
+through one Eq. 2 cycle on the 16 cm default bed it stayed at 1.640e-5 s
+(checked every 50 steps, the load up to 120 kN). A fixed dt of 1.8 x that
+estimate ran that cycle stably; 2.4 x blew up (unloaded bed). So 0.9 leaves a
+factor of 2 to the measured limit.
 
 Damping: the paper's PFC model damps its contacts viscously at 0.5 of critical
 (Table 3, dp_nratio = dp_sratio = 0.5). YADE's bonded CohFrict law has no
@@ -78,7 +88,8 @@ readParamsFromTable(
     settle_unbalanced=0.01,  # settling ends below this unbalanced-force ratio ...
     settle_velocity_m_s=2e-3,  # ... or once the rms particle velocity is below this
     settle_max_steps=400000,
-    dt_safety=0.7,  # timestep / critical timestep
+    dt_safety=0.7,  # timestep / critical timestep while a fresh bed settles (it keys the settled beds)
+    run_dt_safety=0.9,  # timestep / critical timestep under the load (the docstring says why 0.9)
     bed_calibration="calibration/bed/parameters.json",
     asphalt_calibration="calibration/specimen/parameters.json",
     calibration_overrides={},  # {name: value} on top of the bed calibration file
@@ -120,7 +131,7 @@ def validate(p):
     lp.integer(p, "cycles", minimum=1)
     lp.integer(p, "settle_max_steps", minimum=1)
     lp.positive(p, "asphalt_thickness_m", "f0_kN", "frequency_hz", "load_window_s", "load_length_m",
-                "sample_period_s", "monitor_radius_m", "settle_unbalanced", "settle_velocity_m_s", "dt_safety")
+                "sample_period_s", "monitor_radius_m", "settle_unbalanced", "settle_velocity_m_s", "dt_safety", "run_dt_safety")
     lp.non_negative(p, "local_damping", "ballast_viscous_damping")
     lp.require(p["ballast_viscous_damping"] <= 1, "ballast_viscous_damping",
                f"must be <= 1 (critical damping), got {p['ballast_viscous_damping']}")
@@ -176,17 +187,17 @@ bed.set_absorbing(True)
 # clumps turn about z only, with their moment about z (YADE used a principal moment of the clump's
 # own frame, in the plane for ~40 % of them); the stepper's critical step follows (lib/planar_rotation.py)
 planar_rotation.use_moment_about_z()
-planar_rotation.refresh_timestep()
+planar_rotation.refresh_timestep(p["run_dt_safety"])
 
 sleeper_id = model["middle_sleeper"]
 regions = monitors.track_regions(model, p["monitor_radius_m"])
 slice_factor = model["thickness_m"] / p["load_length_m"]  # whole-load kN -> slice N is 1e3 * this
-# A fixed dt (the stepper's, with a margin for contacts that stiffen under load), so that the
-# monitors sample at an even period: the spectrum needs it.
+# A fixed dt (the stepper's, run_dt_safety x its critical step), so that the monitors sample at an
+# even period: the spectrum needs it. The critical step does not fall under the load (docstring).
 xi = p["ballast_viscous_damping"]
 viscous = bed_switches.set_ballast_viscous_damping(model, xi)
-bed.fix_timestep(0.9 * O.dt * (math.sqrt(1 + xi * xi) - xi))
-sample_steps = max(1, int(round(p["sample_period_s"] / O.dt)))
+bed.fix_timestep(O.dt * (math.sqrt(1 + xi * xi) - xi))
+sample_steps = max(1, int(p["sample_period_s"] / O.dt + 1e-9))  # never longer than asked: the spectrum's reach
 duration = float(load_t[-1])
 t0 = O.time
 
@@ -242,9 +253,9 @@ summary = {
     "n_ballast": model["n_ballast"], "n_asphalt": model["n_asphalt"], "n_subgrade": model["n_subgrade"],
     "n_sleepers": model["n_sleepers"], "thickness_m": model["thickness_m"], "settled_from_cache": model["from_cache"],
     "ballast_viscous_damping": viscous, "local_damping": p["local_damping"],
-    # the stepper's dt_safety x critical, times the 0.9 margin; the dashpots' factor sqrt(1 + xi^2) - xi is the
-    # critical step's own reduction under damping, so against the damped critical step the ratio is this:
-    "dt_s": O.dt, "dt_over_critical": 0.9 * p["dt_safety"], "sample_period_s": sample_steps * O.dt,
+    # run_dt_safety x the stepper's critical step; the dashpots' factor sqrt(1 + xi^2) - xi is the critical
+    # step's own reduction under damping, so against the damped critical step the ratio is this:
+    "dt_s": O.dt, "dt_over_critical": p["run_dt_safety"], "sample_period_s": sample_steps * O.dt,
     "steps": int(rows[-1]["iteration"] - rows[0]["iteration"]), "build_time_s": build_time, "loop_time_s": loop_time,
     "wall_time_s": time.time() - wall_start,
     "particle_steps_per_s": (model["n_ballast"] + model["n_asphalt"] + model["n_subgrade"] + model["n_sleepers"])
