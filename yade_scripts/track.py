@@ -37,8 +37,11 @@ settling margin and keys the settled beds). The stepper's estimate is set by
 the rotation of the smallest ballast clumps and does not fall under the load:
 through one Eq. 2 cycle on the 16 cm default bed it stayed at 1.640e-5 s
 (checked every 50 steps, the load up to 120 kN). A fixed dt of 1.8 x that
-estimate ran that cycle stably; 2.4 x blew up (unloaded bed). So 0.9 leaves a
-factor of 2 to the measured limit.
+estimate (2.95e-5 s) ran that cycle stably; 3.58e-5 s (2.2 x) blew up within
+500 steps on the unloaded bed. So 0.9 leaves a factor of 2 to the measured
+limit. The sleeper's lowest point in that cycle, 21.3, 22.0, 20.9 and 22.2 mm
+at 0.63, 0.9, 1.0 and 1.8 x, shows no trend with dt, only the spread of
+another path of the same chaotic bed.
 
 Damping: the paper's PFC model damps its contacts viscously at 0.5 of critical
 (Table 3, dp_nratio = dp_sratio = 0.5). YADE's bonded CohFrict law has no
