@@ -33,6 +33,11 @@ capped at the weight of the panel the rails would lift (~20 kN,
 ``lib/bed_ranges.UPLIFT_RESTRAINT_CAP_KN``). series.csv records it
 (``uplift_restraint_kN``, downward positive).
 
+Timestep: the GlobalStiffnessTimeStepper's, at ``run_dt_safety`` x its critical
+step during the push (``dt_safety`` is the fresh bed's settling margin and keys
+the settled beds); yade_scripts/track.py's docstring gives the measured
+stability limit, ~2 x the estimate.
+
 The paper pushes at 1 mm/s. That is ~6 s of simulated time (~1 h at default
 resolution); ``push_speed_m_s`` defaults to a 20x faster push (Cundall damping
 0.3, the absorbing bands off). ``make resistance-rate`` compares it with the
