@@ -134,6 +134,30 @@ def test_track_sleeper_comes_back_between_cycles(smoke_track):
     assert deflection > 0 and recovery > 0.25 * deflection, f"recovered {recovery:.2f} of {deflection:.2f} mm"
 
 
+def test_track_steps_at_its_margin_and_samples_evenly_within_the_asked_period(smoke_track):
+    folder = smoke_track["root"] / "track" / "t"
+    summary = json.loads((folder / "summary.json").read_text())
+    params = json.loads((folder / "params.json").read_text())["parameters"]
+    series = pd.read_csv(folder / "series.csv")
+    # the fixed dt is run_dt_safety x the stepper's critical step (no dashpots in the baseline)
+    assert summary["dt_s"] == pytest.approx(params["run_dt_safety"] * summary["critical_dt_s"], rel=1e-12)
+    # even samples (the spectrum needs them), a whole number of steps apart, never longer than asked
+    steps = np.diff(series["iteration"].to_numpy())
+    assert (steps == steps[0]).all() and steps[0] >= 1
+    # (series.csv keeps 9 significant digits: ~1e-9 s at 0.2 s)
+    assert np.diff(series["time_s"].to_numpy()) == pytest.approx(steps[0] * summary["dt_s"], abs=1e-8)
+    assert summary["sample_period_s"] <= params["sample_period_s"] * (1 + 1e-9)
+    assert summary["sample_period_s"] > params["sample_period_s"] - summary["dt_s"]
+
+
+def test_track_run_far_above_the_critical_step_stops_with_a_message(smoke, tmp_path):
+    out = run_yade("yade_scripts/track.py", *smoke["common"], f"results_dir={tmp_path}", "run_name=boom",
+                   "run_dt_safety=5", "cycles=1", "frequency_hz=50", timeout=300)
+    assert out.returncode == 3, out.stdout[-2000:] + out.stderr[-2000:]
+    assert "track: simulation failed" in out.stderr, out.stderr[-2000:]
+    assert not (tmp_path / "track" / "boom").exists(), "no results folder"
+
+
 def test_track_velocity_amplitude_falls_with_depth(smoke_track):
     summary = json.loads((smoke_track["root"] / "track" / "t" / "summary.json").read_text())
     peaks = [summary["layers"][k]["peak_velocity_m_s"] for k in ("sleeper", "ballast", "asphalt", "subgrade")]

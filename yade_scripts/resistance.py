@@ -148,7 +148,7 @@ bed.integrator().damping = p["local_damping"]
 # clumps turn about z only, with their moment about z (YADE used a principal moment of the clump's
 # own frame, in the plane for ~40 % of them); the stepper's critical step follows (lib/planar_rotation.py)
 planar_rotation.use_moment_about_z()
-planar_rotation.refresh_timestep(p["run_dt_safety"])
+critical_dt = planar_rotation.refresh_timestep(p["run_dt_safety"]) / p["run_dt_safety"]
 
 rail_panel = bed_switches.apply_rail_panel_load(model, p["rail_panel_load_kN"], p["settle_unbalanced"])
 sleeper = O.bodies[model["middle_sleeper"]]
@@ -260,6 +260,7 @@ summary = {
     "uplift_restraint_max_kN": float(series["uplift_restraint_kN"].max()),
     "uplift_restraint_cap_kN": bed_ranges.UPLIFT_RESTRAINT_CAP_KN,
     "settle_steps": model.get("settle_steps"), "dt_s": O.dt, "dt_over_critical": p["run_dt_safety"],
+    "critical_dt_s_at_start": critical_dt,
     "steps": int(rows[-1]["iteration"]), "build_time_s": build_time, "loop_time_s": loop_time,
     "wall_time_s": time.time() - wall_start,
     "particle_steps_per_s": (model["n_ballast"] + model["n_asphalt"] + model["n_subgrade"] + model["n_sleepers"])

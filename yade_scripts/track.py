@@ -190,7 +190,7 @@ bed.set_absorbing(True)
 # clumps turn about z only, with their moment about z (YADE used a principal moment of the clump's
 # own frame, in the plane for ~40 % of them); the stepper's critical step follows (lib/planar_rotation.py)
 planar_rotation.use_moment_about_z()
-planar_rotation.refresh_timestep(p["run_dt_safety"])
+critical_dt = planar_rotation.refresh_timestep(p["run_dt_safety"]) / p["run_dt_safety"]
 
 sleeper_id = model["middle_sleeper"]
 regions = monitors.track_regions(model, p["monitor_radius_m"])
@@ -258,7 +258,8 @@ summary = {
     "ballast_viscous_damping": viscous, "local_damping": p["local_damping"],
     # run_dt_safety x the stepper's critical step; the dashpots' factor sqrt(1 + xi^2) - xi is the critical
     # step's own reduction under damping, so against the damped critical step the ratio is this:
-    "dt_s": O.dt, "dt_over_critical": p["run_dt_safety"], "sample_period_s": sample_steps * O.dt,
+    "dt_s": O.dt, "dt_over_critical": p["run_dt_safety"], "critical_dt_s": critical_dt,
+    "sample_period_s": sample_steps * O.dt,
     "steps": int(rows[-1]["iteration"] - rows[0]["iteration"]), "build_time_s": build_time, "loop_time_s": loop_time,
     "wall_time_s": time.time() - wall_start,
     "particle_steps_per_s": (model["n_ballast"] + model["n_asphalt"] + model["n_subgrade"] + model["n_sleepers"])
