@@ -4,7 +4,7 @@
 the peak displacement, peak stress and Table 4 velocity fit, with the paper's
 successive reduction ratios over thickness and attenuation ratios over depth.
 ``results/speed/summary.json``: for each train speed (km/h), the peak of the
-ballast acceleration spectrum. Both come with their figures.
+ballast acceleration spectrum and its centroid. Both come with their figures.
 """
 import os
 
@@ -61,7 +61,9 @@ def thickness_summary(summaries):
 
 
 def speed_summary(summaries):
-    """Study summary of the speed sweep: {"by_speed_kmh": {"80": {peak_frequency_hz, peak_acceleration_g, ...}}}."""
+    """Study summary of the speed sweep: {"by_speed_kmh": {"80": {peak_frequency_hz, peak_acceleration_g,
+    centroid_frequency_hz, ...}}}. The peak of one run is not a stable figure where the spectrum is broadband
+    (README, shortfalls); the centroid says where its energy lies (None for a run summarised before it)."""
     by = {}
     for s in sorted(summaries.values(), key=lambda s: s["speed_kmh"] or 0):
         if s.get("speed_kmh") is None:
@@ -69,6 +71,7 @@ def speed_summary(summaries):
         spec = s["ballast_spectrum"]
         by[f"{s['speed_kmh']:g}"] = {"peak_frequency_hz": spec["peak_frequency_hz"],
                                       "peak_acceleration_g": spec["peak_acceleration_g"],
+                                      "centroid_frequency_hz": spec.get("centroid_frequency_hz"),
                                       "load_data_kind": s["load_data_kind"], "run": s["run"]}
     return {"by_speed_kmh": by}
 
@@ -107,12 +110,15 @@ def _cli_speed(args):
     from analysis.figures import speed_spectra_figure
 
     summaries = read_run_summaries(args.folder, args.runs)
-    result = speed_summary(summaries)
-    write_json(args.out, result)
     spectra = {}
     for run, s in summaries.items():
         series = pd.read_csv(os.path.join(args.folder, run, "series.csv"))
         spectra[s["speed_kmh"]] = track.ballast_acceleration_spectrum(series, fmax_hz=5000.0)
+        # from the series with this analysis code, so a run made before a change of the spectrum's figures
+        # (the centroid, 2026-12-18) is summarised like a new one
+        s["ballast_spectrum"] = track.ballast_spectrum_peak(series)
+    result = speed_summary(summaries)
+    write_json(args.out, result)
     speed_spectra_figure(spectra, os.path.join(os.path.dirname(args.out), "speed_spectra.png"))
     print_result(result, args.json)
     return 0

@@ -440,6 +440,43 @@ def spectral_peak(freqs, amps, fmin_hz=None, fmax_hz=None):
     return {"peak_frequency_hz": float(freq), "peak_amplitude_g": float(amp), "peak_bin": k}
 
 
+def spectral_centroid(freqs, amps, fmin_hz=None, fmax_hz=None):
+    """Power-weighted mean frequency (Hz) of an amplitude spectrum: sum(f |A|^2) / sum(|A|^2).
+
+    Where a response is broadband, with several peaks of similar height, the
+    highest peak (:func:`spectral_peak`) jumps between them from one run to the
+    next; the centroid says where the energy lies and moves far less (six 120
+    km/h track runs differing only in dt: peaks 126-366 Hz, centroids 835-1155 Hz).
+    It is independent of the amplitude's unit and of a constant window gain.
+
+    Parameters
+    ----------
+    freqs : array_like
+        Uniformly spaced frequencies, Hz.
+    amps : array_like
+        Amplitudes (>= 0), any unit.
+    fmin_hz, fmax_hz : float, optional
+        Band (default: everything above 0 Hz).
+
+    Returns
+    -------
+    float
+        Centroid frequency, Hz.
+    """
+    f, a = np.asarray(freqs, float), np.asarray(amps, float)
+    if f.ndim != 1 or f.shape != a.shape or f.size < 3:
+        raise AnalysisInputError("spectrum: frequencies and amplitudes must be 1-D, equal length, >= 3 bins")
+    if not (np.all(np.isfinite(f)) and np.all(np.isfinite(a))) or np.any(a < 0):
+        raise AnalysisInputError("spectrum contains NaN, infinite or negative amplitudes")
+    sel = f > 0 if fmin_hz is None else f >= fmin_hz
+    if fmax_hz is not None:
+        sel &= f <= fmax_hz
+    power = a[sel] ** 2
+    if not np.any(sel) or power.sum() <= 0:
+        raise AnalysisInputError(f"spectrum: no energy in the band ({fmin_hz}, {fmax_hz}) Hz")
+    return float(np.sum(f[sel] * power) / power.sum())
+
+
 # --------------------------------------------------------------------------- a track run's series
 def layer_summary(series, layers, frequency_hz=None):
     """Per-layer figures of one track run (Table 4, Figures 12-14).
@@ -503,13 +540,16 @@ def ballast_acceleration_spectrum(series, fmax_hz=5000.0):
 
 
 def ballast_spectrum_peak(series, fmin_hz=20.0, fmax_hz=5000.0):
-    """Peak of the ballast acceleration spectrum of a track run (Figure 16): frequency (Hz) and amplitude (g).
+    """Peak of the ballast acceleration spectrum of a track run (Figure 16): frequency (Hz) and amplitude (g),
+    and the spectrum's centroid over the same band (Hz, :func:`spectral_centroid`).
 
     ``fmin_hz`` leaves out the quasi-static sleeper-passing content below it.
     """
     freqs, amps = ballast_acceleration_spectrum(series, fmax_hz=fmax_hz)
     peak = spectral_peak(freqs, amps, fmin_hz=fmin_hz, fmax_hz=fmax_hz)
-    return {"peak_frequency_hz": peak["peak_frequency_hz"], "peak_acceleration_g": peak["peak_amplitude_g"]}
+    return {"peak_frequency_hz": peak["peak_frequency_hz"], "peak_acceleration_g": peak["peak_amplitude_g"],
+            "centroid_frequency_hz": spectral_centroid(freqs, amps, fmin_hz=fmin_hz, fmax_hz=fmax_hz),
+            "band_hz": [fmin_hz, fmax_hz]}
 
 
 # --------------------------------------------------------------------------- command line
@@ -566,12 +606,14 @@ def _cli_spectrum(args):
     try:
         freqs, amps = spectrum(t, a, window=args.window, fmax_hz=args.fmax)
         peak = spectral_peak(freqs, amps, fmin_hz=args.fmin)
+        centroid = spectral_centroid(freqs, amps, fmin_hz=args.fmin)
     except AnalysisInputError as exc:
         raise AnalysisInputError(f"{args.file}: {exc}") from None
     step, _ = sample_step(t)
     result = {
         "peak_frequency_hz": peak["peak_frequency_hz"],
         "peak_amplitude_g": peak["peak_amplitude_g"],
+        "centroid_frequency_hz": centroid,
         "n_samples": int(len(t)),
         "sample_rate_hz": 1.0 / step,
         "duration_s": float(t[-1] - t[0] + step),

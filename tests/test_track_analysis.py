@@ -156,6 +156,25 @@ def test_a_tone_lost_to_the_finite_difference_is_found_from_the_velocity():
     assert differenced["peak_frequency_hz"] == pytest.approx(1089.0, rel=0.002)
 
 
+def test_spectral_centroid_is_the_power_weighted_mean_frequency_of_two_tones():
+    # 10 g at 300 Hz and 5 g at 1800 Hz: (100 * 300 + 25 * 1800) / 125 = 600 Hz; the peak is the 300 Hz tone
+    fs = 1.0e4
+    t = np.arange(2500) / fs
+    v = sum(-a * G0 / (2 * np.pi * f) * np.cos(2 * np.pi * f * t) for a, f in ((10.0, 300.0), (5.0, 1800.0)))
+    series = pd.DataFrame({"time_s": t, "ballast_velocity_m_s": v})
+    spectrum = tr.ballast_spectrum_peak(series)
+    assert spectrum["centroid_frequency_hz"] == pytest.approx(600.0, rel=0.01)
+    assert spectrum["peak_frequency_hz"] == pytest.approx(300.0, rel=0.002)
+    # a band that holds one tone gives that tone; the amplitude's unit does not matter
+    freqs, amps = tr.ballast_acceleration_spectrum(series)
+    assert tr.spectral_centroid(freqs, amps, fmin_hz=1000.0) == pytest.approx(1800.0, rel=0.005)
+    assert tr.spectral_centroid(freqs, 7.0 * amps) == pytest.approx(tr.spectral_centroid(freqs, amps))
+    with pytest.raises(AnalysisInputError, match="no energy"):
+        tr.spectral_centroid(freqs, np.zeros_like(amps))
+    with pytest.raises(AnalysisInputError, match="negative"):
+        tr.spectral_centroid(freqs, -amps)
+
+
 def test_cli_spectrum_from_a_velocity_column(tmp_path):
     fs = 1.0e4
     t = np.arange(2500) / fs
@@ -167,6 +186,7 @@ def test_cli_spectrum_from_a_velocity_column(tmp_path):
     result = json.loads(out.stdout)
     assert result["peak_amplitude_g"] == pytest.approx(3.0, rel=0.01)
     assert result["peak_frequency_hz"] == pytest.approx(2669.0, rel=0.002)
+    assert result["centroid_frequency_hz"] == pytest.approx(2669.0, rel=0.005)
     assert "velocity" in result["from"]
     out = _run("spectrum", str(path), "--velocity-column", "v_ballast")
     assert out.returncode == 2 and "v_ballast" in out.stderr
@@ -293,3 +313,27 @@ def test_thickness_summary_reduces_the_dynamic_stress_apart_from_the_stress_at_r
     assert out["attenuation_ratios"]["16"] == pytest.approx({"ballast->asphalt": 1 - 0.89 / 1.15,
                                                              "asphalt->subgrade": 1 - 0.65 / 0.89})
     assert list(out["by_thickness_cm"]) == ["8", "16", "24"]
+
+
+def test_summarize_speed_takes_the_spectrum_from_each_runs_series(tmp_path):
+    # two speed runs whose summaries were written before the centroid (and carry a stale peak): the study
+    # summary recomputes both from series.csv
+    fs = 1.0e4
+    t = np.arange(2500) / fs
+    folder = tmp_path / "speed"
+    for run, kmh, f in (("v80kmh", 80, 400.0), ("v160kmh", 160, 1200.0)):
+        (folder / run).mkdir(parents=True)
+        v = -2.0 * G0 / (2 * np.pi * f) * np.cos(2 * np.pi * f * t)
+        pd.DataFrame({"time_s": t, "ballast_velocity_m_s": v}).to_csv(folder / run / "series.csv", index=False)
+        (folder / run / "summary.json").write_text(json.dumps({
+            "run": run, "speed_kmh": kmh, "load_data_kind": "synthesized",
+            "ballast_spectrum": {"peak_frequency_hz": 1.0, "peak_acceleration_g": 1.0}}))
+    out = _run("summarize-speed", str(folder), "--runs", "v80kmh", "v160kmh", "--out", str(folder / "summary.json"),
+               "--json")
+    assert out.returncode == 0, out.stderr
+    by = json.loads((folder / "summary.json").read_text())["by_speed_kmh"]
+    for kmh, f in (("80", 400.0), ("160", 1200.0)):
+        assert by[kmh]["peak_frequency_hz"] == pytest.approx(f, rel=0.002)
+        assert by[kmh]["peak_acceleration_g"] == pytest.approx(2.0, rel=0.01)
+        assert by[kmh]["centroid_frequency_hz"] == pytest.approx(f, rel=0.01)
+    assert (folder / "speed_spectra.png").exists()
