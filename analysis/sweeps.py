@@ -116,7 +116,7 @@ def _cli_speed(args):
         spectra[s["speed_kmh"]] = track.ballast_acceleration_spectrum(series, fmax_hz=5000.0)
         # from the series with this analysis code, so a run made before a change of the spectrum's figures
         # (the centroid, 2026-12-18) is summarised like a new one
-        s["ballast_spectrum"] = track.ballast_spectrum_peak(series)
+        s["ballast_spectrum"] = track.spectrum_figures(*spectra[s["speed_kmh"]])
     result = speed_summary(summaries)
     write_json(args.out, result)
     speed_spectra_figure(spectra, os.path.join(os.path.dirname(args.out), "speed_spectra.png"))

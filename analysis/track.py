@@ -391,6 +391,24 @@ def acceleration_spectrum_from_velocity(time_s, velocity_m_s, window="hann", det
     return freqs, 2.0 * np.pi * freqs * amp / G0_M_S2
 
 
+def _spectrum_arrays(freqs, amps):
+    """Frequencies and amplitudes as 1-D float arrays of equal length (>= 3 bins), finite, else an error."""
+    f, a = np.asarray(freqs, float), np.asarray(amps, float)
+    if f.ndim != 1 or f.shape != a.shape or f.size < 3:
+        raise AnalysisInputError("spectrum: frequencies and amplitudes must be 1-D, equal length, >= 3 bins")
+    if not (np.all(np.isfinite(f)) and np.all(np.isfinite(a))):
+        raise AnalysisInputError("spectrum contains NaN or infinite values")
+    return f, a
+
+
+def _band(f, fmin_hz, fmax_hz):
+    """Mask of the bins in [fmin_hz, fmax_hz] (default: everything above 0 Hz)."""
+    sel = f > 0 if fmin_hz is None else f >= fmin_hz
+    if fmax_hz is not None:
+        sel &= f <= fmax_hz
+    return sel
+
+
 def spectral_peak(freqs, amps, fmin_hz=None, fmax_hz=None):
     """Highest peak of an amplitude spectrum, refined between bins.
 
@@ -414,17 +432,11 @@ def spectral_peak(freqs, amps, fmin_hz=None, fmax_hz=None):
         peak_frequency_hz, peak_amplitude_g (in the unit of ``amps``: g for the
         output of :func:`acceleration_spectrum`), peak_bin.
     """
-    f, a = np.asarray(freqs, float), np.asarray(amps, float)
-    if f.ndim != 1 or f.shape != a.shape or f.size < 3:
-        raise AnalysisInputError("spectrum: frequencies and amplitudes must be 1-D, equal length, >= 3 bins")
-    if not (np.all(np.isfinite(f)) and np.all(np.isfinite(a))):
-        raise AnalysisInputError("spectrum contains NaN or infinite values")
+    f, a = _spectrum_arrays(freqs, amps)
     df = np.diff(f)
     if np.any(df <= 0) or np.max(np.abs(df - df.mean())) > 1e-6 * df.mean():
         raise AnalysisInputError("spectrum: frequencies must be uniformly spaced and increasing")
-    sel = f > 0 if fmin_hz is None else f >= fmin_hz
-    if fmax_hz is not None:
-        sel &= f <= fmax_hz
+    sel = _band(f, fmin_hz, fmax_hz)
     if not np.any(sel):
         raise AnalysisInputError(f"spectrum: no bins in the search range ({fmin_hz}, {fmax_hz}) Hz")
     idx = np.flatnonzero(sel)
@@ -463,14 +475,10 @@ def spectral_centroid(freqs, amps, fmin_hz=None, fmax_hz=None):
     float
         Centroid frequency, Hz.
     """
-    f, a = np.asarray(freqs, float), np.asarray(amps, float)
-    if f.ndim != 1 or f.shape != a.shape or f.size < 3:
-        raise AnalysisInputError("spectrum: frequencies and amplitudes must be 1-D, equal length, >= 3 bins")
-    if not (np.all(np.isfinite(f)) and np.all(np.isfinite(a))) or np.any(a < 0):
-        raise AnalysisInputError("spectrum contains NaN, infinite or negative amplitudes")
-    sel = f > 0 if fmin_hz is None else f >= fmin_hz
-    if fmax_hz is not None:
-        sel &= f <= fmax_hz
+    f, a = _spectrum_arrays(freqs, amps)
+    if np.any(a < 0):
+        raise AnalysisInputError("spectrum contains negative amplitudes")
+    sel = _band(f, fmin_hz, fmax_hz)
     power = a[sel] ** 2
     if not np.any(sel) or power.sum() <= 0:
         raise AnalysisInputError(f"spectrum: no energy in the band ({fmin_hz}, {fmax_hz}) Hz")
@@ -545,10 +553,14 @@ def ballast_spectrum_peak(series, fmin_hz=20.0, fmax_hz=5000.0):
 
     ``fmin_hz`` leaves out the quasi-static sleeper-passing content below it.
     """
-    freqs, amps = ballast_acceleration_spectrum(series, fmax_hz=fmax_hz)
-    peak = spectral_peak(freqs, amps, fmin_hz=fmin_hz, fmax_hz=fmax_hz)
+    return spectrum_figures(*ballast_acceleration_spectrum(series, fmax_hz=fmax_hz), fmin_hz=fmin_hz, fmax_hz=fmax_hz)
+
+
+def spectrum_figures(freqs, amps_g, fmin_hz=20.0, fmax_hz=5000.0):
+    """Peak frequency (Hz) and acceleration (g), and centroid (Hz), of an acceleration spectrum over a band."""
+    peak = spectral_peak(freqs, amps_g, fmin_hz=fmin_hz, fmax_hz=fmax_hz)
     return {"peak_frequency_hz": peak["peak_frequency_hz"], "peak_acceleration_g": peak["peak_amplitude_g"],
-            "centroid_frequency_hz": spectral_centroid(freqs, amps, fmin_hz=fmin_hz, fmax_hz=fmax_hz),
+            "centroid_frequency_hz": spectral_centroid(freqs, amps_g, fmin_hz=fmin_hz, fmax_hz=fmax_hz),
             "band_hz": [fmin_hz, fmax_hz]}
 
 

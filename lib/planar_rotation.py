@@ -83,3 +83,13 @@ def refresh_timestep(safety=None):
     O.step()
     stepper.timeStepUpdateInterval = interval
     return O.dt
+
+
+def prepare_run(safety):
+    """Ready a settled bed's clumps and timestep for a run; returns the stepper's critical step (s).
+
+    Every clump gets its moment about z (:func:`use_moment_about_z`), then the
+    stepper takes ``safety`` x its critical step at once (:func:`refresh_timestep`).
+    """
+    use_moment_about_z()
+    return refresh_timestep(safety) / safety

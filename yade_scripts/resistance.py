@@ -147,8 +147,7 @@ build_time = time.time() - wall_start
 bed.integrator().damping = p["local_damping"]
 # clumps turn about z only, with their moment about z (YADE used a principal moment of the clump's
 # own frame, in the plane for ~40 % of them); the stepper's critical step follows (lib/planar_rotation.py)
-planar_rotation.use_moment_about_z()
-critical_dt = planar_rotation.refresh_timestep(p["run_dt_safety"]) / p["run_dt_safety"]
+critical_dt = planar_rotation.prepare_run(p["run_dt_safety"])
 
 rail_panel = bed_switches.apply_rail_panel_load(model, p["rail_panel_load_kN"], p["settle_unbalanced"])
 sleeper = O.bodies[model["middle_sleeper"]]

@@ -189,8 +189,7 @@ bed.integrator().damping = p["local_damping"]
 bed.set_absorbing(True)
 # clumps turn about z only, with their moment about z (YADE used a principal moment of the clump's
 # own frame, in the plane for ~40 % of them); the stepper's critical step follows (lib/planar_rotation.py)
-planar_rotation.use_moment_about_z()
-critical_dt = planar_rotation.refresh_timestep(p["run_dt_safety"]) / p["run_dt_safety"]
+critical_dt = planar_rotation.prepare_run(p["run_dt_safety"])
 
 sleeper_id = model["middle_sleeper"]
 regions = monitors.track_regions(model, p["monitor_radius_m"])
