@@ -36,7 +36,7 @@ capped at the weight of the panel the rails would lift (~20 kN,
 Timestep: the GlobalStiffnessTimeStepper's, at ``run_dt_safety`` x its critical
 step during the push (``dt_safety`` is the fresh bed's settling margin and keys
 the settled beds); yade_scripts/track.py's docstring gives the measured
-stability limit, ~2 x the estimate.
+stability limit, ~2 x the estimate, of which the default 1.2 is 0.55-0.67.
 
 The paper pushes at 1 mm/s. That is ~6 s of simulated time (~1 h at default
 resolution); ``push_speed_m_s`` defaults to a 20x faster push (Cundall damping
@@ -75,7 +75,7 @@ readParamsFromTable(
     settle_velocity_m_s=2e-3,  # ... or once the rms particle velocity is below this (kinetic-energy criterion)
     settle_max_steps=400000,
     dt_safety=0.7,  # timestep / critical timestep while a fresh bed settles (it keys the settled beds)
-    run_dt_safety=0.9,  # timestep / critical timestep during the push (the docstring says why 0.9)
+    run_dt_safety=1.2,  # timestep / critical timestep during the push (the docstring says why 1.2)
     local_damping=0.3,  # Cundall non-viscous damping: the test is quasi-static
     bed_calibration="calibration/bed/parameters.json",
     asphalt_calibration="calibration/specimen/parameters.json",

@@ -33,15 +33,20 @@ the period used is summary.json's ``sample_period_s``).
 
 Timestep: fixed at ``run_dt_safety`` x the critical step of YADE's
 GlobalStiffnessTimeStepper on the settled bed (``dt_safety`` is the fresh bed's
-settling margin and keys the settled beds). The stepper's estimate is set by
-the rotation of the smallest ballast clumps and does not fall under the load:
-through one Eq. 2 cycle on the 16 cm default bed it stayed at 1.640e-5 s
-(checked every 50 steps, the load up to 120 kN). A fixed dt of 1.8 x that
-estimate (2.95e-5 s) ran that cycle stably; 3.58e-5 s (2.2 x) blew up within
-500 steps on the unloaded bed. So 0.9 leaves a factor of 2 to the measured
-limit. The sleeper's lowest point in that cycle, 21.3, 22.0, 20.9 and 22.2 mm
-at 0.63, 0.9, 1.0 and 1.8 x, shows no trend with dt, only the spread of
-another path of the same chaotic bed.
+settling margin and keys the settled beds). The stepper's estimate is
+sqrt(m/k) per degree of freedom (set by the rotation of the smallest ballast
+clumps); the central-difference limit of one such oscillator is 2 sqrt(m/k). It
+does not fall under the load: through one Eq. 2 cycle on the 16 cm default bed
+it stayed at 1.640e-5 s (checked every 50 steps, the load up to 120 kN).
+Measured limit (one Eq. 2 cycle to 120 kN at a fixed dt, 2026-12-18): stable at
+1.2, 1.5 and 1.8 x the estimate on the 8, 16 and 24 cm default beds; at 2.2 x a
+particle escaped within 500-1200 steps on the 8 and 24 cm beds (and on the
+unloaded 16 cm bed). So the limit is ~2 x, as for one oscillator, and the
+default 1.2 is 0.55-0.67 of it (contact dashpots lower it: see Damping). The
+sleeper's lowest point in that cycle shows no trend with dt, only the spread of
+another path of the same chaotic bed: 12.88 / 12.72 / 12.83 mm (8 cm) and
+9.27 / 9.08 / 9.10 mm (24 cm) at 1.2 / 1.5 / 1.8 x; 21.3 / 22.0 / 20.9 / 22.9 /
+21.2 / 22.2 mm (16 cm) at 0.63 / 0.9 / 1.0 / 1.2 / 1.5 / 1.8 x.
 
 Damping: the paper's PFC model damps its contacts viscously at 0.5 of critical
 (Table 3, dp_nratio = dp_sratio = 0.5). YADE's bonded CohFrict law has no
@@ -92,7 +97,7 @@ readParamsFromTable(
     settle_velocity_m_s=2e-3,  # ... or once the rms particle velocity is below this
     settle_max_steps=400000,
     dt_safety=0.7,  # timestep / critical timestep while a fresh bed settles (it keys the settled beds)
-    run_dt_safety=0.9,  # timestep / critical timestep under the load (the docstring says why 0.9)
+    run_dt_safety=1.2,  # timestep / critical timestep under the load (the docstring says why 1.2)
     bed_calibration="calibration/bed/parameters.json",
     asphalt_calibration="calibration/specimen/parameters.json",
     calibration_overrides={},  # {name: value} on top of the bed calibration file
