@@ -949,7 +949,12 @@ def _speed(tree):
         entry = _keyed(by, v) or {}
         run = entry.get("run")
         rr = [run] if run else []
-        out[f"speed.freq_{v}"] = _measure(entry.get("peak_frequency_hz"), "speed", rr)
+        # the highest peak of a broadband spectrum jumps between runs; its centroid moves far less (README)
+        centroid = finite(entry.get("centroid_frequency_hz"))
+        out[f"speed.freq_{v}"] = _measure(
+            entry.get("peak_frequency_hz"), "speed", rr,
+            note="" if centroid is None else f"the spectrum's centroid is {centroid:.0f} Hz; one run's peak is no "
+                                             f"stable figure, README Shortfalls")
         out[f"speed.amp_{v}"] = _measure(entry.get("peak_acceleration_g"), "speed", rr)
         out[f"setup.speed_{v}"] = _measure(v if entry else None, "speed", rr)
         if entry:

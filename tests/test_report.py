@@ -147,6 +147,16 @@ def test_our_numbers_are_converted_to_the_paper_units(built):
     assert "seed 1, 2" in rows["specimen.peak_lab"][MD_COLUMNS["our run"]]
 
 
+def test_speed_rows_carry_the_spectrum_centroid_where_the_run_recorded_it(built):
+    md, page, _ = built
+    rows = md_rows(md)
+    quantity = MD_COLUMNS["quantity"]
+    assert "the spectrum's centroid is 741 Hz" in rows["speed.freq_80"][quantity]
+    assert "the spectrum's centroid is 1012 Hz" in rows["speed.freq_120"][quantity]
+    assert "centroid" not in rows["speed.freq_160"][quantity]  # a summary without it: no note, no number made up
+    assert "the spectrum&#x27;s centroid is 741 Hz" in page or "the spectrum's centroid is 741 Hz" in page
+
+
 def test_trend_rows(built):
     md, _, _ = built
     rows = md_rows(md)
