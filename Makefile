@@ -13,7 +13,7 @@ ENGINE ?= local
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-pytest-xdist
 RESULTS := results
 
-.PHONY: help deps test study study-steps specimen resistance thickness speed loop report bed beds resistance-rate calibrate-specimen calibrate-resistance bench lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
+.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate calibrate-specimen calibrate-resistance bench lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -24,6 +24,7 @@ help:
 	@echo "make resistance-rate     the default push (0.02 m/s) against the paper's 1 mm/s (RATE_SLOW m/s; ~40 min): same curve within 2 %?"
 	@echo "make thickness           Eq. 2 sleeper load on 8/16/24 cm asphalt beds (Table 4, Figures 12-14)"
 	@echo "make speed               80/120/160 km/h sleeper loads on the 16 cm bed (Figure 16)"
+	@echo "make speed-seeds         the speed study on two more packings: spectrum peak and centroid with their spread (~45 min)"
 	@echo "make loop                specimen, resistance, track: residual vs measured -> effect -> mechanism switch calibrated -> error before/after (LOOP_STAGES mechanisms, one after another)"
 	@echo "make report              report/index.html and report/summary.md: the paper's numbers beside ours"
 	@echo "make bed                 build, settle and draw the 16 cm bed (Figure 9)"
@@ -144,6 +145,22 @@ speed: deps shipped-beds
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'speed'"
 	$(PY) -m analysis summarize-speed $(RESULTS)/speed --runs v80kmh v120kmh v160kmh \
 	    --out $(RESULTS)/speed/summary.json
+
+# The speed study over three packings of the 16 cm bed: make speed's seed-1 rows (run if missing) and
+# speed_seeds.table's seeds 2 and 3, whose beds speed_beds.table settles first (side by side, so that no two
+# track rows settle the same bed). Per speed: the spectrum's peak and centroid, mean and spread, and whether
+# each rises with speed beyond the scatter: results/speed_seeds/summary.json. Not part of make study (cost).
+SPEED_RUNS := v80kmh v120kmh v160kmh
+SPEED_SEED_RUNS := $(foreach s,2 3,$(addsuffix -seed$(s),$(SPEED_RUNS)))
+speed-seeds: deps shipped-beds
+	@test -f $(RESULTS)/speed/v80kmh/summary.json -a -f $(RESULTS)/speed/v120kmh/summary.json \
+	    -a -f $(RESULTS)/speed/v160kmh/summary.json || $(MAKE) --no-print-directory speed
+	$(PY) -m lib.sweep yade_scripts/speed_beds.table yade_scripts/bed.py --experiment bed \
+	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
+	$(PY) -m lib.sweep yade_scripts/speed_seeds.table yade_scripts/track.py --experiment speed_seeds \
+	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'speed_seeds'"
+	$(PY) -m analysis summarize-speed-seeds --runs $(addprefix $(RESULTS)/speed/,$(SPEED_RUNS)) \
+	    $(addprefix $(RESULTS)/speed_seeds/,$(SPEED_SEED_RUNS)) --out $(RESULTS)/speed_seeds/summary.json
 
 # Close the loop for the specimen, the resistance and the track: baseline vs measured -> residual effect ->
 # each candidate mechanism's switch calibrated on the model (LOOP_RUNS Gauss-Newton reruns after its scan)

@@ -149,6 +149,31 @@ def speed_spectra_figure(spectra_by_kmh, path, title="ballast acceleration spect
     _save(fig, path)
 
 
+def speed_ensemble_figure(ensemble, path):
+    """Each run's spectrum peak frequency, centroid (Hz) and peak acceleration (g) against speed (km/h),
+    with the mean and sample SD per speed (``analysis.sweeps.speed_ensemble``'s result)."""
+    by = ensemble["by_speed_kmh"]
+    speeds = sorted(by, key=float)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4.2))
+    panels = ((left, "peak_frequency_hz", "tab:blue", "peak"), (left, "centroid_frequency_hz", "tab:red", "centroid"),
+              (right, "peak_acceleration_g", "tab:green", "peak"))
+    for ax, key, colour, label in panels:
+        means = [by[v][key]["mean"] for v in speeds]
+        sds = [by[v][key]["sd"] or 0.0 for v in speeds]
+        for v in speeds:
+            vals = by[v][key]["values"]
+            ax.plot([float(v)] * len(vals), vals, "o", color=colour, alpha=0.45, ms=4)
+        ax.errorbar([float(v) for v in speeds], means, yerr=sds, color=colour, capsize=4, marker="s",
+                    label=f"{label}: mean ± SD over packings")
+    left.set_ylabel("frequency (Hz)")
+    right.set_ylabel("ballast acceleration peak (g)")
+    for ax in (left, right):
+        ax.set_xlabel("train speed (km/h)")
+        ax.legend(fontsize=8)
+    fig.suptitle("ballast acceleration spectrum over packings (synthesized loads)")
+    _save(fig, path)
+
+
 def loop_figure(x, measured, baseline, after, x_label, y_label, path, title="closed loop", after_label="with the effect",
                 after_residual_label="residual after"):
     """Measured vs baseline vs the model with the chosen mechanism, and the residuals before and after.

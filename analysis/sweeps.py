@@ -5,11 +5,15 @@ the peak displacement, peak stress and Table 4 velocity fit, with the paper's
 successive reduction ratios over thickness and attenuation ratios over depth.
 ``results/speed/summary.json``: for each train speed (km/h), the peak of the
 ballast acceleration spectrum and its centroid. Both come with their figures.
+``results/speed_seeds/summary.json``: the same figures over several packings
+(seeds) per speed, their mean and spread, and whether each rises with speed
+beyond that spread.
 """
 import os
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 from analysis import track
 from analysis.io import AnalysisInputError, write_json
@@ -76,6 +80,68 @@ def speed_summary(summaries):
     return {"by_speed_kmh": by}
 
 
+SPECTRUM_KEYS = ("peak_frequency_hz", "peak_acceleration_g", "centroid_frequency_hz")
+
+
+def speed_ensemble(runs, trend_p=0.05):
+    """Spectrum figures of the speed study over several packings (seeds) per speed.
+
+    Parameters
+    ----------
+    runs : list of dict
+        One per run: ``speed_kmh`` (km/h), ``seed``, ``run`` (its name) and
+        ``ballast_spectrum`` with ``peak_frequency_hz`` (Hz), ``peak_acceleration_g``
+        (g) and ``centroid_frequency_hz`` (Hz).
+    trend_p : float
+        Significance level of the trend test.
+
+    Returns
+    -------
+    dict
+        ``by_speed_kmh``: per speed, n, seeds, runs and, for each figure, its
+        values, mean and sample SD (None for one run). ``trend_with_speed``: per
+        figure, the least-squares slope over all runs (unit per km/h), its standard
+        error, the two-sided p-value of a zero slope and ``rises``/``falls``, true
+        only where the slope is of that sign at p < ``trend_p``: a trend read from
+        the runs' own scatter, not from one run per speed.
+    """
+    if not runs:
+        raise AnalysisInputError("speed ensemble: no runs")
+    by = {}
+    for r in runs:
+        if r.get("speed_kmh") is None:
+            raise AnalysisInputError(f"run {r.get('run')}: its load file names no speed_kmh")
+        spec = r.get("ballast_spectrum") or {}
+        missing = [k for k in SPECTRUM_KEYS if spec.get(k) is None]
+        if missing:
+            raise AnalysisInputError(f"run {r.get('run')}: its ballast_spectrum lacks {', '.join(missing)}")
+        by.setdefault(float(r["speed_kmh"]), []).append(r)
+    if len(by) < 3:
+        raise AnalysisInputError(f"speed ensemble: runs at {len(by)} speed(s); a trend needs at least 3")
+    out = {}
+    for kmh in sorted(by):
+        group = sorted(by[kmh], key=lambda r: (r.get("seed") is None, r.get("seed")))
+        seeds = [r.get("seed") for r in group]
+        if len(set(seeds)) != len(seeds):
+            raise AnalysisInputError(f"speed ensemble: {kmh:g} km/h has the same seed twice ({seeds})")
+        entry = {"n": len(group), "seeds": seeds, "runs": [r.get("run") for r in group]}
+        for key in SPECTRUM_KEYS:
+            values = np.array([float(r["ballast_spectrum"][key]) for r in group])
+            entry[key] = {"values": values.tolist(), "mean": float(values.mean()),
+                          "sd": float(values.std(ddof=1)) if values.size > 1 else None}
+        out[f"{kmh:g}"] = entry
+    trend = {}
+    speeds = np.array([float(r["speed_kmh"]) for r in runs])
+    for key in SPECTRUM_KEYS:
+        values = np.array([float(r["ballast_spectrum"][key]) for r in runs])
+        fit = stats.linregress(speeds, values)
+        significant = bool(fit.pvalue < trend_p)
+        trend[key] = {"slope_per_kmh": float(fit.slope), "slope_stderr_per_kmh": float(fit.stderr),
+                      "p_value": float(fit.pvalue), "rises": significant and fit.slope > 0,
+                      "falls": significant and fit.slope < 0}
+    return {"by_speed_kmh": out, "trend_with_speed": trend, "trend_p": trend_p, "n_runs": len(runs)}
+
+
 def register_cli(subparsers):
     cmd = subparsers.add_parser("summarize-thickness", help="results/thickness/summary.json and figures from its runs")
     cmd.add_argument("folder", help="results/thickness")
@@ -89,6 +155,12 @@ def register_cli(subparsers):
     cmd.add_argument("--out", required=True)
     cmd.add_argument("--json", action="store_true")
     cmd.set_defaults(func=_cli_speed)
+    cmd = subparsers.add_parser("summarize-speed-seeds",
+                                help="results/speed_seeds/summary.json: the speed spectra over several packings per speed")
+    cmd.add_argument("--runs", nargs="+", required=True, help="run folders (results/speed/v80kmh, ...), any speed and seed")
+    cmd.add_argument("--out", required=True)
+    cmd.add_argument("--json", action="store_true")
+    cmd.set_defaults(func=_cli_speed_seeds)
 
 
 def _cli_thickness(args):
@@ -120,5 +192,25 @@ def _cli_speed(args):
     result = speed_summary(summaries)
     write_json(args.out, result)
     speed_spectra_figure(spectra, os.path.join(os.path.dirname(args.out), "speed_spectra.png"))
+    print_result(result, args.json)
+    return 0
+
+
+def _cli_speed_seeds(args):
+    from analysis.cli import print_result
+    from analysis.figures import speed_ensemble_figure
+
+    runs = []
+    for folder in args.runs:
+        summary = read_run_summaries(os.path.dirname(os.path.abspath(folder)), [os.path.basename(os.path.abspath(folder))])
+        s = next(iter(summary.values()))
+        series = pd.read_csv(os.path.join(folder, "series.csv"))
+        # the spectrum's figures from the series with this code, as summarize-speed does
+        s["ballast_spectrum"] = track.spectrum_figures(*track.ballast_acceleration_spectrum(series, fmax_hz=5000.0))
+        s["run"] = os.path.relpath(os.path.abspath(folder), os.path.dirname(os.path.dirname(os.path.abspath(args.out))))
+        runs.append(s)
+    result = speed_ensemble(runs)
+    write_json(args.out, result)
+    speed_ensemble_figure(result, os.path.join(os.path.dirname(args.out), "speed_seeds.png"))
     print_result(result, args.json)
     return 0

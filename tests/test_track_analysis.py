@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from analysis import sweeps
 from analysis import track as tr
 from analysis.io import AnalysisInputError
 from conftest import ROOT
@@ -337,3 +338,85 @@ def test_summarize_speed_takes_the_spectrum_from_each_runs_series(tmp_path):
         assert by[kmh]["peak_acceleration_g"] == pytest.approx(2.0, rel=0.01)
         assert by[kmh]["centroid_frequency_hz"] == pytest.approx(f, rel=0.01)
     assert (folder / "speed_spectra.png").exists()
+
+
+# --------------------------------------------------------------------------- speed study over packings
+def _ensemble_run(kmh, seed, peak_hz, centroid_hz, peak_g):
+    return {"run": f"v{kmh}kmh-seed{seed}", "speed_kmh": kmh, "seed": seed,
+            "ballast_spectrum": {"peak_frequency_hz": peak_hz, "peak_acceleration_g": peak_g,
+                                 "centroid_frequency_hz": centroid_hz}}
+
+
+def test_speed_ensemble_gives_each_speeds_mean_and_spread():
+    runs = [_ensemble_run(kmh, seed, 100.0 * seed, 900.0 + seed, 0.5)
+            for kmh in (80, 120, 160) for seed in (3, 1, 2)]
+    out = sweeps.speed_ensemble(runs)
+    entry = out["by_speed_kmh"]["120"]
+    assert entry["n"] == 3 and entry["seeds"] == [1, 2, 3]
+    assert entry["peak_frequency_hz"]["values"] == [100.0, 200.0, 300.0]
+    assert entry["peak_frequency_hz"]["mean"] == pytest.approx(200.0)
+    assert entry["peak_frequency_hz"]["sd"] == pytest.approx(100.0)  # sample SD
+    assert entry["centroid_frequency_hz"]["mean"] == pytest.approx(902.0)
+    assert list(out["by_speed_kmh"]) == ["80", "120", "160"] and out["n_runs"] == 9
+
+
+def test_speed_ensemble_reads_a_trend_only_beyond_the_scatter():
+    rng = np.random.default_rng(4)
+    speeds = (80, 120, 160)
+    # centroid rising 5 Hz per km/h with 20 Hz scatter; peak frequency jumping with no trend (sd 150 Hz)
+    runs = [_ensemble_run(kmh, seed, 300.0 + rng.normal(0, 150.0), 500.0 + 5.0 * kmh + rng.normal(0, 20.0),
+                          0.6 - 0.001 * kmh + rng.normal(0, 0.002))
+            for kmh in speeds for seed in (1, 2, 3, 4)]
+    trend = sweeps.speed_ensemble(runs)["trend_with_speed"]
+    assert trend["centroid_frequency_hz"]["rises"] and not trend["centroid_frequency_hz"]["falls"]
+    assert trend["centroid_frequency_hz"]["slope_per_kmh"] == pytest.approx(5.0, abs=4 * trend[
+        "centroid_frequency_hz"]["slope_stderr_per_kmh"])
+    assert not trend["peak_frequency_hz"]["rises"] and not trend["peak_frequency_hz"]["falls"]
+    assert trend["peak_acceleration_g"]["falls"] and not trend["peak_acceleration_g"]["rises"]
+    # one run per speed and a rising but noisy figure: three points read no trend at 5 %
+    noisy = [_ensemble_run(80, 1, 1, 1000.0, 1), _ensemble_run(120, 1, 1, 900.0, 1), _ensemble_run(160, 1, 1, 1150.0, 1)]
+    assert not sweeps.speed_ensemble(noisy)["trend_with_speed"]["centroid_frequency_hz"]["rises"]
+
+
+def test_speed_ensemble_refuses_what_it_cannot_read():
+    good = [_ensemble_run(kmh, 1, 300.0, 900.0, 0.5) for kmh in (80, 120, 160)]
+    with pytest.raises(AnalysisInputError, match="at least 3"):
+        sweeps.speed_ensemble(good[:2])
+    with pytest.raises(AnalysisInputError, match="same seed twice"):
+        sweeps.speed_ensemble(good + [_ensemble_run(80, 1, 310.0, 905.0, 0.5)])
+    stale = dict(good[0], ballast_spectrum={"peak_frequency_hz": 300.0, "peak_acceleration_g": 0.5})
+    with pytest.raises(AnalysisInputError, match="centroid_frequency_hz"):
+        sweeps.speed_ensemble([stale] + good[1:])
+    with pytest.raises(AnalysisInputError, match="speed_kmh"):
+        sweeps.speed_ensemble([dict(good[0], speed_kmh=None)] + good[1:])
+    with pytest.raises(AnalysisInputError, match="no runs"):
+        sweeps.speed_ensemble([])
+
+
+def test_summarize_speed_seeds_cli_from_run_folders_anywhere(tmp_path):
+    fs = 1.0e4
+    t = np.arange(2500) / fs
+    folders = []
+    for kmh, f in ((80, 400.0), (120, 800.0), (160, 1200.0)):
+        for seed, where in ((1, "speed"), (2, "speed_seeds")):
+            run = tmp_path / "results" / where / (f"v{kmh}kmh" + ("" if seed == 1 else f"-seed{seed}"))
+            run.mkdir(parents=True)
+            fk = f * (1.0 + 0.01 * seed)
+            v = -2.0 * G0 / (2 * np.pi * fk) * np.cos(2 * np.pi * fk * t)
+            pd.DataFrame({"time_s": t, "ballast_velocity_m_s": v}).to_csv(run / "series.csv", index=False)
+            # a stale spectrum in the summary: the CLI takes it from series.csv
+            (run / "summary.json").write_text(json.dumps({"run": run.name, "speed_kmh": kmh, "seed": seed,
+                                                          "ballast_spectrum": {"peak_frequency_hz": 1.0}}))
+            folders.append(str(run))
+    out_path = tmp_path / "results" / "speed_seeds" / "summary.json"
+    out = _run("summarize-speed-seeds", "--runs", *folders, "--out", str(out_path), "--json")
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out_path.read_text())
+    entry = result["by_speed_kmh"]["120"]
+    assert entry["runs"] == ["speed/v120kmh", "speed_seeds/v120kmh-seed2"]
+    assert entry["peak_frequency_hz"]["values"] == pytest.approx([808.0, 816.0], rel=0.002)
+    assert entry["peak_acceleration_g"]["mean"] == pytest.approx(2.0, rel=0.01)
+    assert result["trend_with_speed"]["centroid_frequency_hz"]["rises"]
+    assert (out_path.parent / "speed_seeds.png").exists()
+    bad = _run("summarize-speed-seeds", "--runs", str(tmp_path / "nowhere"), "--out", str(out_path))
+    assert bad.returncode != 0 and "nowhere" in bad.stderr
