@@ -99,7 +99,7 @@ def speed_ensemble(runs, trend_p=0.05):
     -------
     dict
         ``by_speed_kmh``: per speed, n, seeds, runs and, for each figure, its
-        values, mean and sample SD (None for one run). ``trend_with_speed``: per
+        values, mean, median and sample SD (None for one run). ``trend_with_speed``: per
         figure, the least-squares slope over all runs (unit per km/h), its standard
         error, the two-sided p-value of a zero slope and ``rises``/``falls``, true
         only where the slope is of that sign at p < ``trend_p``: a trend read from
@@ -127,7 +127,8 @@ def speed_ensemble(runs, trend_p=0.05):
         entry = {"n": len(group), "seeds": seeds, "runs": [r.get("run") for r in group]}
         for key in SPECTRUM_KEYS:
             values = np.array([float(r["ballast_spectrum"][key]) for r in group])
-            entry[key] = {"values": values.tolist(), "mean": float(values.mean()),
+            # the median too: one run's peak can jump to another peak of the spectrum (README, shortfalls)
+            entry[key] = {"values": values.tolist(), "mean": float(values.mean()), "median": float(np.median(values)),
                           "sd": float(values.std(ddof=1)) if values.size > 1 else None}
         out[f"{kmh:g}"] = entry
     trend = {}

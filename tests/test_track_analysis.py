@@ -356,6 +356,10 @@ def test_speed_ensemble_gives_each_speeds_mean_and_spread():
     assert entry["peak_frequency_hz"]["values"] == [100.0, 200.0, 300.0]
     assert entry["peak_frequency_hz"]["mean"] == pytest.approx(200.0)
     assert entry["peak_frequency_hz"]["sd"] == pytest.approx(100.0)  # sample SD
+    assert entry["peak_frequency_hz"]["median"] == pytest.approx(200.0)
+    jumpy = sweeps.speed_ensemble([_ensemble_run(kmh, seed, 490.0 if seed == 1 else 40.0 + seed, 900.0, 0.5)
+                                   for kmh in (80, 120, 160) for seed in (1, 2, 3)])
+    assert jumpy["by_speed_kmh"]["80"]["peak_frequency_hz"]["median"] == pytest.approx(43.0)  # 490, 42, 43 Hz: one jump, the median holds
     assert entry["centroid_frequency_hz"]["mean"] == pytest.approx(902.0)
     assert list(out["by_speed_kmh"]) == ["80", "120", "160"] and out["n_runs"] == 9
 
