@@ -1200,6 +1200,42 @@ def _v(m, digits=3, scale=1.0):
     return MISSING if m is None or m.value is None else fmt(m.value * scale, digits)
 
 
+def speed_ensemble_paragraph(tree):
+    """The speed study over several packings, if run (str): per speed the spectrum figures' spread, and
+    whether each rises with speed beyond it, beside the paper's claim that peak frequency and amplitude rise."""
+    ens = tree.json("speed_seeds", "summary.json")
+    by = _dig(ens, "by_speed_kmh") or {}
+    trend = _dig(ens, "trend_with_speed") or {}
+    keys = ("peak_frequency_hz", "peak_acceleration_g", "centroid_frequency_hz")
+    try:
+        speeds = sorted(by, key=float)
+        rows = {k: [(by[v][k]["median"], by[v][k]["mean"], by[v][k]["sd"]) for v in speeds] for k in keys}
+        verdict = {k: (trend[k]["slope_per_kmh"], trend[k]["slope_stderr_per_kmh"], trend[k]["p_value"],
+                       trend[k]["rises"]) for k in keys}
+        n = [by[v]["n"] for v in speeds]
+    except (KeyError, TypeError, ValueError):
+        return (f"The speed study over several packings: {MISSING} (make speed-seeds: the three speeds on seeds 2 "
+                f"and 3 besides make speed's seed 1; not part of make study).")
+
+    def spread(k, digits):
+        return " / ".join(f"{mean:.{digits}f} ± {sd:.{digits}f}" if sd is not None else f"{mean:.{digits}f}"
+                          for _, mean, sd in rows[k])
+
+    def slope(k, unit):
+        b, se, pv, rises = verdict[k]
+        return f"{b:+.3g} ± {se:.2g} {unit} per km/h (p = {pv:.2g}; {'rises' if rises else 'no rise'} beyond the scatter)"
+
+    return (f"{'/'.join(str(x) for x in n)} runs at {' / '.join(speeds)} km/h (packings: seeds of the 16 cm bed; "
+            f"SYNTHESIZED loads). Median spectrum peak {' / '.join(f'{m:.0f}' for m, _, _ in rows['peak_frequency_hz'])} Hz "
+            f"(mean ± SD {spread('peak_frequency_hz', 0)} Hz); peak acceleration {spread('peak_acceleration_g', 2)} g; "
+            f"centroid {spread('centroid_frequency_hz', 0)} Hz. Slopes over all runs: peak frequency "
+            f"{slope('peak_frequency_hz', 'Hz')}; peak acceleration {slope('peak_acceleration_g', 'g')}; centroid "
+            f"{slope('centroid_frequency_hz', 'Hz')}. The paper (§3.4, conclusion 3): peak frequency "
+            f"{paper_value('speed.freq_80'):g} / {paper_value('speed.freq_120'):g} / {paper_value('speed.freq_160'):g} Hz "
+            f"and amplitude {paper_value('speed.amp_80'):g} / {paper_value('speed.amp_120'):g} / "
+            f"{paper_value('speed.amp_160'):g} g, both rising with speed (one figure per speed, no spread given).")
+
+
 def doubtful_paragraphs(tree, ours, extras):
     """Short factual paragraphs on the paper's doubtful numbers, with ours where present (list of str)."""
     out = []
@@ -1412,6 +1448,11 @@ def run_figures(tree, extras=None):
         specs.append((tree.path("speed", "speed_spectra.png"),
                       "Fig. 16 (§3.4): ballast acceleration spectra at 80/120/160 km/h (SYNTHESIZED loads)",
                       "speed", runs))
+    if tree.exists("speed_seeds", "speed_seeds.png"):
+        specs.append((tree.path("speed_seeds", "speed_seeds.png"),
+                      "Fig. 16 (§3.4) over packings: each run's spectrum peak, centroid and peak acceleration against "
+                      "speed, mean ± SD per speed (SYNTHESIZED loads; with make speed's seed-1 runs)",
+                      "speed_seeds", _runs_with(tree, "speed_seeds", "summary.json")))
     for run in _runs_with(tree, "speed", "track.png"):
         path = tree.path("speed", run, "track.png")
         specs.append((path, f"Figs. 15-16 (§3.4): response to the synthesized train load, speed run {run}",
@@ -1630,6 +1671,9 @@ def build_document(results_dir, with_figures=True):
         blocks.append(("table", HEADERS, rows))
         for r in rows:
             info_rows[r[0]] = dict(zip(HEADERS[1:], r[1:]))
+
+    blocks.append(("h3", "Train speed over packings (make speed-seeds, results/speed_seeds/)"))
+    blocks.append(("p", speed_ensemble_paragraph(tree)))
 
     blocks.append(("h2", "3. Closed loop: residual diagnosis of measured vs simulated (results/loop/)"))
     loop = loop_table(tree)

@@ -157,6 +157,21 @@ def test_speed_rows_carry_the_spectrum_centroid_where_the_run_recorded_it(built)
     assert "the spectrum&#x27;s centroid is 741 Hz" in page or "the spectrum's centroid is 741 Hz" in page
 
 
+def test_the_speed_study_over_packings_is_reported_with_its_trend_test(built, tmp_path):
+    md, _, _ = built
+    section = md.split("### Train speed over packings")[1].split("## 3.")[0]
+    assert "3/3/3 runs at 80 / 120 / 160 km/h" in section
+    assert "Median spectrum peak 43 / 42 / 36 Hz" in section  # the 490 Hz jump does not move the median
+    assert "peak acceleration 0.60 ± 0.20 / 0.57 ± 0.06 / 0.73 ± 0.15 g" in section
+    assert "peak frequency -0.05 ± 1.6 Hz per km/h (p = 0.98; no rise beyond the scatter)" in section
+    assert "peak acceleration +0.0025 ± 0.001 g per km/h (p = 0.04; rises beyond the scatter)" in section
+    assert "1089 / 2669 / 3188 Hz" in section
+    empty = tmp_path / "results"
+    empty.mkdir()
+    md_empty, _ = build(empty, tmp_path / "report")
+    assert "over several packings: missing (make speed-seeds" in md_empty
+
+
 def test_trend_rows(built):
     md, _, _ = built
     rows = md_rows(md)
