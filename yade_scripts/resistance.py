@@ -49,7 +49,10 @@ paper's rate. Measured at default resolution, seed 1, over 0.5-6 mm after a
   the 0.005 m/s one 3 % lower). Then the free sleeper climbs the ballast it
   dilates (rise 1.2 mm, then 3.9 mm, against 0.3 mm) and Q reaches 5.2 kN: 41 %
   above the 0.02 m/s curve over 0.5-6 mm.
-The 2 % equivalence to the paper's rate is therefore not shown. With one seed,
+At 1.2 of the critical step (2026-12-18) the levels over 0.5-6 mm were 3.3 %
+apart (6.97 kN at 1 mm/s, 6.75 at 0.02 m/s; 16 % point by point), both
+sleepers rising ~1 mm by 2 mm. The 2 % equivalence to the paper's rate is
+therefore not shown. With one seed,
 a rate effect cannot be told from another path of the same chaotic push.
 
 Run:   yade -n -x yade_scripts/resistance.py [name=value ...]
