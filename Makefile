@@ -140,21 +140,21 @@ thickness: deps shipped-beds
 	$(PY) -m analysis summarize-thickness $(RESULTS)/thickness --runs t8cm t16cm t24cm \
 	    --out $(RESULTS)/thickness/summary.json
 
+SPEED_RUNS := v80kmh v120kmh v160kmh
 speed: deps shipped-beds
 	$(PY) -m lib.sweep yade_scripts/speed.table yade_scripts/track.py --experiment speed \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'speed'"
-	$(PY) -m analysis summarize-speed $(RESULTS)/speed --runs v80kmh v120kmh v160kmh \
+	$(PY) -m analysis summarize-speed $(RESULTS)/speed --runs $(SPEED_RUNS) \
 	    --out $(RESULTS)/speed/summary.json
 
 # The speed study over three packings of the 16 cm bed: make speed's seed-1 rows (run if missing) and
 # speed_seeds.table's seeds 2 and 3, whose beds speed_beds.table settles first (side by side, so that no two
 # track rows settle the same bed). Per speed: the spectrum's peak and centroid, mean and spread, and whether
 # each rises with speed beyond the scatter: results/speed_seeds/summary.json. Not part of make study (cost).
-SPEED_RUNS := v80kmh v120kmh v160kmh
 SPEED_SEED_RUNS := $(foreach s,2 3,$(addsuffix -seed$(s),$(SPEED_RUNS)))
 speed-seeds: deps shipped-beds
-	@test -f $(RESULTS)/speed/v80kmh/summary.json -a -f $(RESULTS)/speed/v120kmh/summary.json \
-	    -a -f $(RESULTS)/speed/v160kmh/summary.json || $(MAKE) --no-print-directory speed
+	@(for r in $(SPEED_RUNS); do test -f $(RESULTS)/speed/$$r/summary.json || exit 1; done) \
+	    || $(MAKE) --no-print-directory speed
 	$(PY) -m lib.sweep yade_scripts/speed_beds.table yade_scripts/bed.py --experiment bed \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
 	$(PY) -m lib.sweep yade_scripts/speed_seeds.table yade_scripts/track.py --experiment speed_seeds \

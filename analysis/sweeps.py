@@ -178,18 +178,21 @@ def _cli_thickness(args):
     return 0
 
 
+def _run_spectrum(run_dir, summary):
+    """A speed run's ballast acceleration spectrum (freqs Hz, amps g) from its series.csv; its figures go into
+    ``summary["ballast_spectrum"]``. From the series with this analysis code, so a run made before a change of
+    the spectrum's figures (the centroid, 2026-12-18) is summarised like a new one."""
+    spectrum = track.ballast_acceleration_spectrum(pd.read_csv(os.path.join(run_dir, "series.csv")), fmax_hz=5000.0)
+    summary["ballast_spectrum"] = track.spectrum_figures(*spectrum)
+    return spectrum
+
+
 def _cli_speed(args):
     from analysis.cli import print_result
     from analysis.figures import speed_spectra_figure
 
     summaries = read_run_summaries(args.folder, args.runs)
-    spectra = {}
-    for run, s in summaries.items():
-        series = pd.read_csv(os.path.join(args.folder, run, "series.csv"))
-        spectra[s["speed_kmh"]] = track.ballast_acceleration_spectrum(series, fmax_hz=5000.0)
-        # from the series with this analysis code, so a run made before a change of the spectrum's figures
-        # (the centroid, 2026-12-18) is summarised like a new one
-        s["ballast_spectrum"] = track.spectrum_figures(*spectra[s["speed_kmh"]])
+    spectra = {s["speed_kmh"]: _run_spectrum(os.path.join(args.folder, run), s) for run, s in summaries.items()}
     result = speed_summary(summaries)
     write_json(args.out, result)
     speed_spectra_figure(spectra, os.path.join(os.path.dirname(args.out), "speed_spectra.png"))
@@ -201,14 +204,12 @@ def _cli_speed_seeds(args):
     from analysis.cli import print_result
     from analysis.figures import speed_ensemble_figure
 
+    results = os.path.dirname(os.path.dirname(os.path.abspath(args.out)))
     runs = []
-    for folder in args.runs:
-        summary = read_run_summaries(os.path.dirname(os.path.abspath(folder)), [os.path.basename(os.path.abspath(folder))])
-        s = next(iter(summary.values()))
-        series = pd.read_csv(os.path.join(folder, "series.csv"))
-        # the spectrum's figures from the series with this code, as summarize-speed does
-        s["ballast_spectrum"] = track.spectrum_figures(*track.ballast_acceleration_spectrum(series, fmax_hz=5000.0))
-        s["run"] = os.path.relpath(os.path.abspath(folder), os.path.dirname(os.path.dirname(os.path.abspath(args.out))))
+    for folder in map(os.path.abspath, args.runs):
+        s = read_run_summaries(os.path.dirname(folder), [os.path.basename(folder)])[os.path.basename(folder)]
+        _run_spectrum(folder, s)
+        s["run"] = os.path.relpath(folder, results)
         runs.append(s)
     result = speed_ensemble(runs)
     write_json(args.out, result)

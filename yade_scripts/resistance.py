@@ -52,8 +52,8 @@ paper's rate. Measured at default resolution, seed 1, over 0.5-6 mm after a
 At 1.2 of the critical step (2026-12-18) the levels over 0.5-6 mm were 3.3 %
 apart (6.97 kN at 1 mm/s, 6.75 at 0.02 m/s; 16 % point by point), both
 sleepers rising ~1 mm by 2 mm. The 2 % equivalence to the paper's rate is
-therefore not shown. With one seed,
-a rate effect cannot be told from another path of the same chaotic push.
+therefore not shown. With one seed, a rate effect cannot be told from another
+path of the same chaotic push.
 
 Run:   yade -n -x yade_scripts/resistance.py [name=value ...]
 Writes results/resistance/<run>/{series.csv, params.json, summary.json, resistance.png[, vtk/]}.

@@ -42,8 +42,9 @@ Measured limit (one Eq. 2 cycle to 120 kN at a fixed dt, 2026-12-18): stable at
 1.2, 1.5 and 1.8 x the estimate on the 8, 16 and 24 cm default beds; at 2.2 x a
 particle escaped within 500-1200 steps on the 8 and 24 cm beds (and on the
 unloaded 16 cm bed). The 16 cm bed of another packing (seed 2, estimate
-1.38e-5 s) likewise: stable at 1.8 x, a particle escaped at 2.2 x. So the limit is ~2 x, as for one oscillator, and the
-default 1.2 is 0.55-0.67 of it (contact dashpots lower it: see Damping). For
+1.38e-5 s) likewise: stable at 1.8 x, a particle escaped at 2.2 x. So the
+limit is ~2 x, as for one oscillator, and the default 1.2 is 0.55-0.67 of it
+(contact dashpots lower it: see Damping). For
 what the study reads (up to 5 kHz) omega dt <= 2 pi 5000 x 1.97e-5 = 0.62 on the
 16 cm bed: a central-difference period error of (omega dt)^2 / 24 <= 1.6 %. The
 sleeper's lowest point in that cycle shows no trend with dt, only the spread of
