@@ -701,6 +701,18 @@ def _mean_over_runs(values):
     return float(np.mean(vals)), (float(np.std(vals, ddof=1)) if len(vals) > 1 else None), len(vals)
 
 
+def _scatter_note(scatter, stage):
+    """The seeds' R^2 bound of ``make specimen``'s scatter.json for one stage, as a note ("" without one)."""
+    bound = finite(_dig(scatter, f"r2_{stage}_scatter_bound"))
+    if bound is None:
+        return ""
+    mean_curve = finite(_dig(scatter, f"r2_{stage}_mean_curve"))
+    text = f"the seeds' scatter alone caps one run's expected R² at {bound:.2f}"
+    if mean_curve is not None:
+        text += f" (the seeds' mean curve: {mean_curve:.2f})"
+    return text + "; specimen/scatter.json"
+
+
 def _specimen(tree):
     from analysis.summary import aggregate
 
@@ -721,15 +733,17 @@ def _specimen(tree):
             agg = {"runs": runs, **aggregate(summaries, keys)}
             note = "aggregated by the report from the run folders (no specimen/summary.json)"
 
-    def aggm(key, scale=1.0):
+    def aggm(key, scale=1.0, row_note=""):
         if agg is None:
             return Measure(experiment="specimen")
-        return _measure(agg.get(key), "specimen", runs, agg.get(f"{key}_sd"), agg.get(f"{key}_n"), note, scale)
+        return _measure(agg.get(key), "specimen", runs, agg.get(f"{key}_sd"), agg.get(f"{key}_n"),
+                        "; ".join(filter(None, (note, row_note))), scale)
 
     out["specimen.peak_lab"] = aggm("peak_stress_MPa")
     out["specimen.peak_sim"] = aggm("peak_stress_MPa")
-    out["specimen.r2_pre"] = aggm("r2_pre_peak")
-    out["specimen.r2_post"] = aggm("r2_post_peak")
+    scatter = tree.json("specimen", "scatter.json")
+    out["specimen.r2_pre"] = aggm("r2_pre_peak", row_note=_scatter_note(scatter, "pre_peak"))
+    out["specimen.r2_post"] = aggm("r2_post_peak", row_note=_scatter_note(scatter, "post_peak"))
     out["derived.lab_strain_at_peak"] = aggm("strain_at_peak")
     out["derived.lab_secant_modulus"] = aggm("secant_modulus_at_half_peak_MPa")
     out["setup.n_fine_balls"] = aggm("n_fine")

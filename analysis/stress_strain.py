@@ -163,6 +163,71 @@ def compare_with_reference(ref_strain, ref_stress, strain, stress):
     return result
 
 
+def seed_scatter(ref_strain, ref_stress, curves, names=None):
+    """How far the packings' scatter alone keeps one run's R^2 from the reference, per stage.
+
+    Runs that differ only in their seed scatter about the model's mean curve. Were that mean
+    the reference exactly, one run would still miss it by the scatter, so its expected R^2
+    against the reference is ``1 - sum_j var_j / SS_tot``, where ``var_j`` is the runs' sample
+    variance at reference strain ``j`` and ``SS_tot`` the reference's sum of squares about its
+    mean over the same points. No calibration of the mean curve gives a run a higher expected
+    R^2 while the scatter stays: it is the bound a calibration target such as R^2 >= 0.99 must
+    be read against. The runs' mean curve is compared with the reference too.
+
+    Each curve is interpolated onto the reference strains within its own strain range (as in
+    :func:`compare_with_reference`); a reference point counts where at least two curves cover it.
+
+    Parameters
+    ----------
+    ref_strain, ref_stress : array_like
+        Reference curve: strain (-) and stress (MPa); the stages split at its peak.
+    curves : sequence of (strain, stress) pairs
+        The runs' curves, strain (-) and stress (MPa); at least two.
+    names : sequence of str, optional
+        The runs' names, for error messages (default: run 1, run 2, ...).
+
+    Returns
+    -------
+    dict
+        Per stage (``pre_peak``, ``post_peak``): ``r2_{stage}_scatter_bound`` (the expected R^2 of
+        one run if the mean curve were the reference), ``r2_{stage}_mean_curve`` (the runs' mean
+        curve against the reference), ``scatter_sd_{stage}_MPa`` (the runs' RMS standard deviation
+        about their mean over the points) and ``n_reference_{stage}_shared`` (points compared); and
+        ``n_runs``. NaN where fewer than ``MIN_POINTS_PER_STAGE`` points are shared.
+    """
+    ref_strain, ref_stress = _checked(ref_strain, ref_stress)
+    if len(curves) < 2:
+        raise AnalysisInputError(f"seed scatter needs at least 2 runs, got {len(curves)}")
+    grid = np.full((len(curves), len(ref_strain)), np.nan)
+    for k, (strain, stress) in enumerate(curves):
+        try:
+            strain, stress = _checked(strain, stress)
+        except AnalysisInputError as exc:
+            raise AnalysisInputError(f"{names[k] if names else f'run {k + 1}'}: {exc}") from None
+        order = np.argsort(strain)
+        strain, stress = strain[order], stress[order]
+        inside = (ref_strain >= strain[0]) & (ref_strain <= strain[-1])
+        grid[k, inside] = np.interp(ref_strain[inside], strain, stress)
+    covered = np.sum(np.isfinite(grid), axis=0) >= 2
+    i = int(np.argmax(ref_stress))
+    index = np.arange(len(ref_strain))
+    result = {"n_runs": len(curves)}
+    for stage, mask in (("pre_peak", index <= i), ("post_peak", index >= i)):
+        sel = mask & covered
+        result[f"n_reference_{stage}_shared"] = int(sel.sum())
+        keys = (f"r2_{stage}_scatter_bound", f"r2_{stage}_mean_curve", f"scatter_sd_{stage}_MPa")
+        if sel.sum() < MIN_POINTS_PER_STAGE:
+            result.update({key: float("nan") for key in keys})
+            continue
+        observed = ref_stress[sel]
+        ss_tot = float(np.sum((observed - observed.mean()) ** 2))
+        variance = np.nanvar(grid[:, sel], axis=0, ddof=1)
+        mean_curve = np.nanmean(grid[:, sel], axis=0)
+        bound = 1.0 - float(variance.sum()) / ss_tot if ss_tot > 0 else float("nan")
+        result.update(dict(zip(keys, (bound, r_squared(observed, mean_curve), float(np.sqrt(variance.mean()))))))
+    return result
+
+
 def register_cli(subparsers):
     cmd = subparsers.add_parser("fit-stress-strain", help="two-stage fit of a uniaxial stress-strain curve (Table 1)")
     cmd.add_argument("file", help="CSV with a header row")
@@ -171,6 +236,31 @@ def register_cli(subparsers):
     cmd.add_argument("--reference", help="reference CSV (e.g. the laboratory curve) to compare against")
     cmd.add_argument("--json", action="store_true", help="print JSON")
     cmd.set_defaults(func=_cli)
+
+    cmd = subparsers.add_parser(
+        "specimen-scatter",
+        help="how far the seeds' scatter keeps one run's R^2 from the laboratory curve, per stage")
+    cmd.add_argument("files", nargs="+", help="the runs' series.csv (at least two seeds)")
+    cmd.add_argument("--reference", required=True, help="reference CSV (calibration/specimen/lab_curve.csv)")
+    cmd.add_argument("--strain-column", default="strain")
+    cmd.add_argument("--stress-column", default="stress_MPa")
+    cmd.add_argument("--out", help="also write the result to this JSON file (whole or not at all)")
+    cmd.add_argument("--json", action="store_true", help="print JSON")
+    cmd.set_defaults(func=_cli_scatter)
+
+
+def _cli_scatter(args):
+    from analysis.cli import print_result
+    from analysis.io import write_json
+
+    columns = [args.strain_column, args.stress_column]
+    ref = read_columns(args.reference, columns, min_rows=2)
+    curves = [read_columns(path, columns, min_rows=2) for path in args.files]
+    result = {"runs": list(args.files), "reference": args.reference, **seed_scatter(ref[0], ref[1], curves, names=args.files)}
+    if args.out:
+        write_json(args.out, result)
+    print_result(result, args.json)
+    return 0
 
 
 def _cli(args):

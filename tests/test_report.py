@@ -372,3 +372,14 @@ def test_closed_loop_record_of_two_stages_names_both_switches(results_tree, tmp_
     row = [ln for ln in md.split("## 3.")[1].splitlines() if ln.startswith("| resistance.json")][0]
     assert ("sleeper_uplift_stiffness_kN_mm=300 (at its bound) + shoulder_pressure_coefficient=2.5 (model rerun)"
             in row)
+
+
+def test_specimen_r2_rows_name_the_seeds_scatter_bound_where_it_was_measured(built, results_tree, tmp_path):
+    rows = md_rows(built[0])
+    quantity = MD_COLUMNS["quantity"]
+    assert "the seeds' scatter alone caps one run's expected R² at 0.80 (the seeds' mean curve: 0.95)" \
+        in rows["specimen.r2_pre"][quantity]
+    assert "caps" not in rows["specimen.r2_post"][quantity]  # no bound in the file for that stage: no note
+    (results_tree / "specimen" / "scatter.json").unlink()
+    md, _ = build(results_tree, tmp_path / "report")
+    assert "caps" not in md_rows(md)["specimen.r2_pre"][quantity]

@@ -103,3 +103,81 @@ def test_secant_modulus_at_half_peak_is_interpolated_on_the_rising_branch():
     strain = np.concatenate([rise, [0.05], 0.05 + np.arange(1, 8) * 0.005])
     stress = np.concatenate([100.0 * rise, [5.0], 5.0 - 0.4 * np.arange(1, 8)])
     assert ss.secant_modulus_at_half_peak(strain, stress) == pytest.approx(100.0, rel=1e-12)
+
+
+def test_seed_scatter_bound_recovers_the_scatter_it_is_given():
+    """Runs = the reference + independent noise of SD s: the bound is 1 - n*s^2/SS_tot, the mean curve near 1."""
+    strain, stress, _ = synthetic_curve(noise=0.0)
+    rng = np.random.default_rng(3)
+    s = 0.3
+    runs = [(strain, stress + s * rng.standard_normal(strain.size)) for _ in range(60)]
+    out = ss.seed_scatter(strain, stress, runs)
+    i = int(np.argmax(stress))
+    pre = stress[: i + 1]
+    expected = 1 - (i + 1) * s ** 2 / np.sum((pre - pre.mean()) ** 2)
+    assert out["r2_pre_peak_scatter_bound"] == pytest.approx(expected, abs=0.1 * (1 - expected))
+    assert out["scatter_sd_pre_peak_MPa"] == pytest.approx(s, rel=0.05)
+    assert out["r2_pre_peak_mean_curve"] > out["r2_pre_peak_scatter_bound"]
+    assert out["r2_pre_peak_mean_curve"] > 0.99
+    assert out["n_runs"] == 60 and out["n_reference_pre_peak_shared"] == i + 1
+
+
+def test_seed_scatter_measures_scatter_not_bias():
+    """Identical runs 20 % weaker than the reference: no scatter (bound 1), but a mean curve that misses."""
+    strain, stress, _ = synthetic_curve(noise=0.0)
+    out = ss.seed_scatter(strain, stress, [(strain, 0.8 * stress)] * 3)
+    assert out["r2_pre_peak_scatter_bound"] == pytest.approx(1.0)
+    assert out["r2_pre_peak_mean_curve"] < 0.99
+    assert out["scatter_sd_post_peak_MPa"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_seed_scatter_of_peak_strains_caps_one_runs_r2():
+    """Runs whose strain axis is stretched by +-20 % (peaks at different strains): a bound well below 0.99."""
+    strain, stress, _ = synthetic_curve(noise=0.0)
+    runs = [(strain * f, stress) for f in (0.8, 0.9, 1.1, 1.2)]
+    out = ss.seed_scatter(strain, stress, runs)
+    assert out["r2_pre_peak_scatter_bound"] < 0.99
+    assert out["r2_post_peak_scatter_bound"] < out["r2_pre_peak_scatter_bound"]
+
+
+def test_seed_scatter_counts_only_points_two_runs_share():
+    strain, stress, _ = synthetic_curve(noise=0.0)
+    i = int(np.argmax(stress))
+    short = strain <= strain[i]  # this run ends at the peak
+    runs = [(strain, stress), (strain, 1.05 * stress), (strain[short], stress[short])]
+    out = ss.seed_scatter(strain, stress, runs)
+    assert out["n_reference_post_peak_shared"] == len(strain) - i  # the two long runs cover all of it
+    two_short = [(strain[short], stress[short]), (strain[short], 1.05 * stress[short])]
+    out = ss.seed_scatter(strain, stress, two_short)
+    assert out["n_reference_post_peak_shared"] == 1 and np.isnan(out["r2_post_peak_scatter_bound"])
+
+
+def test_seed_scatter_refuses_one_run_and_names_a_bad_one():
+    strain, stress, _ = synthetic_curve(noise=0.0)
+    with pytest.raises(AnalysisInputError, match="at least 2 runs"):
+        ss.seed_scatter(strain, stress, [(strain, stress)])
+    bad = stress.copy()
+    bad[5] = np.nan
+    with pytest.raises(AnalysisInputError, match="seed7.*NaN"):
+        ss.seed_scatter(strain, stress, [(strain, stress), (strain, bad)], names=["seed6", "seed7"])
+
+
+def test_specimen_scatter_cli_writes_its_json(tmp_path):
+    strain, stress, _ = synthetic_curve(noise=0.0)
+    ref = tmp_path / "lab.csv"
+    pd.DataFrame({"strain": strain, "stress_MPa": stress}).to_csv(ref, index=False)
+    files = []
+    for k, f in enumerate((0.9, 1.0, 1.1)):
+        path = tmp_path / f"seed{k}.csv"
+        pd.DataFrame({"strain": strain, "stress_MPa": f * stress}).to_csv(path, index=False)
+        files.append(str(path))
+    out_file = tmp_path / "scatter.json"
+    out = subprocess.run([sys.executable, "-m", "analysis", "specimen-scatter", *files, "--reference", str(ref),
+                          "--out", str(out_file), "--json"], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    printed = json.loads(out.stdout)
+    assert printed["n_runs"] == 3 and printed["r2_pre_peak_mean_curve"] == pytest.approx(1.0)
+    assert json.loads(out_file.read_text())["r2_pre_peak_scatter_bound"] == printed["r2_pre_peak_scatter_bound"]
+    bad = subprocess.run([sys.executable, "-m", "analysis", "specimen-scatter", files[0], "--reference", str(ref)],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert bad.returncode == 2 and "at least 2 runs" in bad.stderr
