@@ -316,6 +316,82 @@ def rate_equivalence(y_fast, q_fast, y_slow, q_slow, window_mm=0.5, y_range=(0.5
             "window_mm": window_mm, "n_points": int(ok.sum())}
 
 
+def rate_equivalence_seeds(fast_curves, slow_curves, window_mm=0.5, y_range=(0.5, 6.0), points=56,
+                           tolerance=0.02, confidence=0.95):
+    """The 2 % rate test over packings: is the faster push's level within ``tolerance`` of the slower one's?
+
+    One pair of pushes on one packing cannot tell a rate effect from another path of the same chaotic
+    push. Here pair ``i`` (``fast_curves[i]``, ``slow_curves[i]``) is one packing pushed at both rates;
+    each pair is compared as in :func:`rate_equivalence`, and the pairs' level differences
+    ``d_i = (mean fast - mean slow) / mean slow`` over ``y_range`` give the rate effect as their mean
+    with a Student-t confidence interval (``confidence``) and the p-value of "no effect"
+    (:func:`scipy.stats.ttest_1samp`). The rates are shown equivalent within ``tolerance`` only if that
+    interval lies inside +-``tolerance`` (two one-sided tests at ``(1 - confidence) / 2`` each). The
+    packings' mean curves are compared too.
+
+    Parameters
+    ----------
+    fast_curves, slow_curves : sequence of (y_mm, q_kN) pairs
+        The pushes at the faster and at the slower rate, paired by packing; at least two pairs.
+    window_mm, y_range, points
+        As in :func:`rate_equivalence` (mm, mm, -).
+    tolerance : float
+        Relative level difference the rates may have (0.02: the issue's 2 %).
+    confidence : float
+        Of the interval on the mean level difference.
+
+    Returns
+    -------
+    dict
+        ``pairs`` (each pair's :func:`rate_equivalence`), ``level_difference_mean``,
+        ``level_difference_sd`` (sample SD over the pairs), ``level_difference_ci`` ([low, high]),
+        ``p_no_rate_effect``, ``equivalent_within_tolerance`` (bool), ``tolerance``, ``confidence``,
+        ``mean_curves`` (the packings' mean curves compared as one pair), ``level_seed_sd_fast`` and
+        ``level_seed_sd_slow`` (SD over the packings of each rate's level, over its mean: the scatter a
+        rate effect is read against), ``n_pairs``.
+    """
+    if len(fast_curves) != len(slow_curves):
+        raise AnalysisInputError(f"{len(fast_curves)} fast and {len(slow_curves)} slow pushes: they pair by packing")
+    if len(fast_curves) < 2:
+        raise AnalysisInputError(f"the rate test over packings needs at least 2 pairs, got {len(fast_curves)}")
+    if not (0 < tolerance < 1 and 0 < confidence < 1):
+        raise AnalysisInputError(f"tolerance and confidence must lie in (0, 1), got {tolerance}, {confidence}")
+    pairs = [rate_equivalence(*f, *s, window_mm=window_mm, y_range=y_range, points=points)
+             for f, s in zip(fast_curves, slow_curves)]
+    d = np.array([pair["level_difference"] for pair in pairs])
+    n = len(d)
+    mean, sd = float(d.mean()), float(d.std(ddof=1))
+    if sd > 0:
+        low, high = stats.t.interval(confidence, n - 1, loc=mean, scale=sd / np.sqrt(n))
+        p_value = float(stats.ttest_1samp(d, 0.0).pvalue)
+    else:
+        low = high = mean
+        p_value = float("nan")
+    at = np.linspace(y_range[0], y_range[1], points)
+    # The mean curves on the grid, then through rate_equivalence as one pair (a window of one grid step
+    # leaves the already smoothed means as they are).
+    means = []
+    for curves in (fast_curves, slow_curves):
+        smoothed = np.array([running_mean(y, q, window_mm, at) for y, q in curves])
+        means.append(np.mean(smoothed, axis=0))
+    ok = np.isfinite(means[0]) & np.isfinite(means[1])
+    step = at[1] - at[0]
+    mean_curves = rate_equivalence(at[ok], means[0][ok], at[ok], means[1][ok], window_mm=0.5 * step,
+                                   y_range=y_range, points=points)
+    levels_fast = np.array([pair["mean_fast_kN"] for pair in pairs])
+    levels_slow = np.array([pair["mean_slow_kN"] for pair in pairs])
+    return {
+        "pairs": pairs, "n_pairs": n,
+        "level_difference_mean": mean, "level_difference_sd": sd,
+        "level_difference_ci": [float(low), float(high)], "p_no_rate_effect": p_value,
+        "equivalent_within_tolerance": bool(-tolerance <= low and high <= tolerance),
+        "tolerance": tolerance, "confidence": confidence,
+        "mean_curves": mean_curves,
+        "level_seed_sd_fast": float(levels_fast.std(ddof=1) / abs(levels_fast.mean())),
+        "level_seed_sd_slow": float(levels_slow.std(ddof=1) / abs(levels_slow.mean())),
+    }
+
+
 def register_cli(subparsers):
     rate = subparsers.add_parser("resistance-rate",
                                  help="compare resistance curves pushed at two rates (the 2 %% equivalence test)")
@@ -324,6 +400,17 @@ def register_cli(subparsers):
     rate.add_argument("--window-mm", type=float, default=0.5)
     rate.add_argument("--json", action="store_true", help="print JSON")
     rate.set_defaults(func=_rate_cli)
+    seeds = subparsers.add_parser(
+        "resistance-rate-seeds",
+        help="the 2 %% rate test over packings: mean level difference, its confidence interval, equivalence")
+    seeds.add_argument("--fast", nargs="+", required=True, help="series.csv of the faster pushes, one per packing")
+    seeds.add_argument("--slow", nargs="+", required=True, help="series.csv of the slower pushes, same packings "
+                                                                "in the same order")
+    seeds.add_argument("--window-mm", type=float, default=0.5)
+    seeds.add_argument("--tolerance", type=float, default=0.02, help="relative level difference allowed (0.02)")
+    seeds.add_argument("--out", help="also write the result to this JSON file (whole or not at all)")
+    seeds.add_argument("--json", action="store_true", help="print JSON")
+    seeds.set_defaults(func=_rate_seeds_cli)
     cmd = subparsers.add_parser("fit-resistance",
                                 help="Eq. 1 fit of a longitudinal resistance-displacement curve (Sec. 2.2)")
     cmd.add_argument("file", help="CSV with a header row")
@@ -342,13 +429,31 @@ def register_cli(subparsers):
 def _rate_cli(args):
     from analysis.cli import print_result
 
-    curves = [read_columns(path, ["displacement_mm", "resistance_kN"], min_rows=2) for path in (args.fast, args.slow)]
-    for path, (y, q) in zip((args.fast, args.slow), curves):
+    curves = _read_pushes((args.fast, args.slow))
+    print_result(rate_equivalence(*curves[0], *curves[1], window_mm=args.window_mm), args.json)
+    return 0
+
+
+def _read_pushes(paths):
+    curves = [read_columns(path, ["displacement_mm", "resistance_kN"], min_rows=2) for path in paths]
+    for path, (y, q) in zip(paths, curves):
         try:
             _checked(y, q)
-        except AnalysisInputError as exc:  # name the file: both curves are checked alike
+        except AnalysisInputError as exc:  # name the file: every curve is checked alike
             raise AnalysisInputError(f"{path}: {exc}") from None
-    print_result(rate_equivalence(*curves[0], *curves[1], window_mm=args.window_mm), args.json)
+    return curves
+
+
+def _rate_seeds_cli(args):
+    from analysis.cli import print_result
+    from analysis.io import write_json
+
+    result = rate_equivalence_seeds(_read_pushes(args.fast), _read_pushes(args.slow), window_mm=args.window_mm,
+                                    tolerance=args.tolerance)
+    result = {"fast": list(args.fast), "slow": list(args.slow), **result}
+    if args.out:
+        write_json(args.out, result)
+    print_result(result, args.json)
     return 0
 
 

@@ -185,3 +185,75 @@ def test_rate_equivalence_sees_a_3_percent_shift_through_stick_slip_noise():
     assert short["n_points"] < close["n_points"]
     with pytest.raises(AnalysisInputError):
         rs.rate_equivalence(y, same, y[y < 0.3], slow[y < 0.3])
+
+
+def _packing_pushes(rate_effect, packing_sd, path_sd, n, seed):
+    """n packings pushed at two rates: a level of its own per packing (packing_sd), a level per push
+    (path_sd: another path of the same chaotic push), stick-slip noise, and the slow push ``rate_effect``
+    above the fast one."""
+    rng = np.random.default_rng(seed)
+    y = np.linspace(0, 6, 601)
+    base = 3.0 + 4.0 * (1 - np.exp(-y / 1.5))
+    fast, slow = [], []
+    for _ in range(n):
+        level = 1 + packing_sd * rng.standard_normal()
+        fast.append((y, level * (1 + path_sd * rng.standard_normal()) * base + rng.normal(0, 0.4, y.size)))
+        slow.append((y, level * (1 + rate_effect) * (1 + path_sd * rng.standard_normal()) * base
+                     + rng.normal(0, 0.4, y.size)))
+    return fast, slow
+
+
+def test_rate_test_over_packings_recovers_a_rate_effect_beyond_the_packings_scatter():
+    fast, slow = _packing_pushes(rate_effect=0.10, packing_sd=0.2, path_sd=0.01, n=5, seed=1)
+    out = rs.rate_equivalence_seeds(fast, slow)
+    # the fast push is ~1/1.1 - 1 = -9 % below the slow one, whatever the packings' own 20 % spread
+    assert out["level_difference_mean"] == pytest.approx(1 / 1.1 - 1, abs=0.02)
+    low, high = out["level_difference_ci"]
+    assert low < out["level_difference_mean"] < high < 0
+    assert out["p_no_rate_effect"] < 0.01 and not out["equivalent_within_tolerance"]
+    assert out["level_seed_sd_fast"] > 0.05 and out["n_pairs"] == 5 and len(out["pairs"]) == 5
+    assert out["mean_curves"]["level_difference"] == pytest.approx(out["level_difference_mean"], abs=0.03)
+
+
+def test_rate_test_over_packings_shows_equivalence_only_when_the_paths_agree():
+    fast, slow = _packing_pushes(rate_effect=0.0, packing_sd=0.2, path_sd=0.002, n=6, seed=2)
+    assert rs.rate_equivalence_seeds(fast, slow)["equivalent_within_tolerance"]
+    # no rate effect, but each push's path moves its level by 5 %: three packings cannot show 2 %
+    fast, slow = _packing_pushes(rate_effect=0.0, packing_sd=0.2, path_sd=0.05, n=3, seed=3)
+    out = rs.rate_equivalence_seeds(fast, slow)
+    assert not out["equivalent_within_tolerance"]
+    assert out["level_difference_ci"][0] < 0 < out["level_difference_ci"][1]  # nor a rate effect
+    assert out["p_no_rate_effect"] > 0.05
+
+
+def test_rate_test_over_packings_refuses_bad_input():
+    fast, slow = _packing_pushes(rate_effect=0.0, packing_sd=0.1, path_sd=0.01, n=3, seed=4)
+    with pytest.raises(AnalysisInputError, match="pair by packing"):
+        rs.rate_equivalence_seeds(fast, slow[:2])
+    with pytest.raises(AnalysisInputError, match="at least 2 pairs"):
+        rs.rate_equivalence_seeds(fast[:1], slow[:1])
+    with pytest.raises(AnalysisInputError, match="tolerance"):
+        rs.rate_equivalence_seeds(fast, slow, tolerance=2.0)
+
+
+def test_rate_test_over_packings_cli(tmp_path):
+    fast, slow = _packing_pushes(rate_effect=0.10, packing_sd=0.2, path_sd=0.01, n=3, seed=5)
+    paths = {}
+    for name, curves in (("fast", fast), ("slow", slow)):
+        paths[name] = []
+        for k, (y, q) in enumerate(curves):
+            path = tmp_path / f"{name}{k}.csv"
+            pd.DataFrame({"displacement_mm": y, "resistance_kN": q}).to_csv(path, index=False)
+            paths[name].append(str(path))
+    out_file = tmp_path / "rate_seeds.json"
+    cmd = [sys.executable, "-m", "analysis", "resistance-rate-seeds", "--fast", *paths["fast"],
+           "--slow", *paths["slow"], "--out", str(out_file), "--json"]
+    done = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    printed = json.loads(done.stdout)
+    assert printed["level_difference_mean"] < -0.05 and printed["n_pairs"] == 3
+    assert json.loads(out_file.read_text())["level_difference_ci"] == printed["level_difference_ci"]
+    pd.DataFrame({"displacement_mm": [0.0, 1.0], "resistance_kN": [1.0, float("nan")]}).to_csv(
+        tmp_path / "bad.csv", index=False)
+    bad = subprocess.run(cmd[:5] + [str(tmp_path / "bad.csv")] + cmd[6:], capture_output=True, text=True, cwd=ROOT)
+    assert bad.returncode == 2 and "bad.csv" in bad.stderr
