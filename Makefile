@@ -13,7 +13,7 @@ ENGINE ?= local
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-pytest-xdist
 RESULTS := results
 
-.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate calibrate-specimen calibrate-resistance bench lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
+.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance bench lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -21,10 +21,11 @@ help:
 	@echo "make test                the test suite (smoke resolution)"
 	@echo "make specimen            uniaxial compression of the asphalt specimen (default resolution)"
 	@echo "make resistance          longitudinal ballast resistance of a sleeper (default resolution)"
-	@echo "make resistance-rate     the default push (0.02 m/s) against the paper's 1 mm/s (RATE_SLOW m/s; ~40 min): same curve within 2 %?"
+	@echo "make resistance-rate     the default push (0.02 m/s) against the paper's 1 mm/s (RATE_SLOW m/s; ~50 min): same curve within 2 %?"
+	@echo "make resistance-rate-seeds  the same over three packings: the rate effect with its 95 % interval (~1.5 h on 2 cores)"
 	@echo "make thickness           Eq. 2 sleeper load on 8/16/24 cm asphalt beds (Table 4, Figures 12-14)"
 	@echo "make speed               80/120/160 km/h sleeper loads on the 16 cm bed (Figure 16)"
-	@echo "make speed-seeds         the speed study on two more packings: spectrum peak and centroid with their spread (~45 min)"
+	@echo "make speed-seeds         the speed study on two more packings: spectrum peak and centroid with their spread (~30 min)"
 	@echo "make loop                specimen, resistance, track: residual vs measured -> effect -> mechanism switch calibrated -> error before/after (LOOP_STAGES mechanisms, one after another)"
 	@echo "make report              report/index.html and report/summary.md: the paper's numbers beside ours"
 	@echo "make bed                 build, settle and draw the 16 cm bed (Figure 9)"
@@ -135,6 +136,22 @@ resistance-rate: deps shipped-beds
 	    $(RESULTS)/resistance/seed1-push$(RATE_SLOW)/series.csv --json > $(RESULTS)/resistance/rate_check.json.tmp
 	mv $(RESULTS)/resistance/rate_check.json.tmp $(RESULTS)/resistance/rate_check.json
 	@cat $(RESULTS)/resistance/rate_check.json
+
+# The same test over three packings: make resistance-rate's seed-1 pair (made if missing) and
+# resistance_rate_seeds.table's seeds 2 and 3 at 1 mm/s and 0.02 m/s on the beds of speed_beds.table; rows
+# with a valid result are not run again (~1 h 20 min on 2 cores from scratch, +20 min for the beds).
+# Mean level difference with its 95 % interval, equivalent within 2 % or not: results/resistance/rate_seeds.json.
+RATE_SEED_RUNS := seed2 seed3
+resistance-rate-seeds: deps shipped-beds
+	@test -f $(RESULTS)/resistance/seed1-push0.001/series.csv || $(MAKE) --no-print-directory resistance-rate RATE_SLOW=0.001
+	$(PY) -m lib.sweep yade_scripts/speed_beds.table yade_scripts/bed.py --experiment bed \
+	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) --rows missing resolution="'default'"
+	$(PY) -m lib.sweep yade_scripts/resistance_rate_seeds.table yade_scripts/resistance.py --experiment resistance \
+	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) --rows missing resolution="'default'"
+	$(PY) -m analysis resistance-rate-seeds \
+	    --fast $(RESULTS)/resistance/seed1/series.csv $(foreach s,$(RATE_SEED_RUNS),$(RESULTS)/resistance/$(s)-push0.02/series.csv) \
+	    --slow $(RESULTS)/resistance/seed1-push0.001/series.csv $(foreach s,$(RATE_SEED_RUNS),$(RESULTS)/resistance/$(s)-push0.001/series.csv) \
+	    --out $(RESULTS)/resistance/rate_seeds.json
 
 # The sweeps run as parallel single-thread yade jobs; a failed row fails the target.
 thickness: deps shipped-beds

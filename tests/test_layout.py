@@ -29,3 +29,28 @@ def test_cli_help_lists_every_subcommand():
     assert out.returncode == 0
     for name in ("fit-stress-strain", "fit-resistance", "fit-velocity", "spectrum", "residual", "aggregate"):
         assert name in out.stdout
+
+
+def _script_parameters(script):
+    """Names given defaults in a yade script's readParamsFromTable(...) block."""
+    import re
+
+    text = open(os.path.join(ROOT, script)).read()
+    block = text.split("readParamsFromTable(", 1)[1].split("\n)", 1)[0]
+    return set(re.findall(r"^\s+(\w+)=", block, flags=re.M)) - {"noTableOk"}
+
+
+def test_every_shipped_table_names_only_parameters_of_the_script_the_makefile_runs_it_with():
+    """A table column that is no parameter would stop the batch at its first row; catch it before a long run."""
+    import re
+
+    makefile = open(os.path.join(ROOT, "Makefile")).read().replace("\\\n", " ")
+    pairs = set(re.findall(r"(yade_scripts/\w+\.table)\s+(yade_scripts/\w+\.py)", makefile))
+    tables = {t for t, _ in pairs}
+    shipped = {f"yade_scripts/{f}" for f in os.listdir(os.path.join(ROOT, "yade_scripts")) if f.endswith(".table")}
+    assert shipped <= tables, f"tables no make target runs: {sorted(shipped - tables)}"
+    for table, script in sorted(pairs):
+        header = next(line.split() for line in open(os.path.join(ROOT, table))
+                      if line.strip() and not line.startswith("#"))
+        unknown = set(header) - {"description"} - _script_parameters(script)
+        assert not unknown, f"{table}: columns {sorted(unknown)} are no parameters of {script}"
