@@ -54,3 +54,19 @@ def test_every_shipped_table_names_only_parameters_of_the_script_the_makefile_ru
                       if line.strip() and not line.startswith("#"))
         unknown = set(header) - {"description"} - _script_parameters(script)
         assert not unknown, f"{table}: columns {sorted(unknown)} are no parameters of {script}"
+
+
+def test_every_command_line_prints_its_help():
+    """--help of each entry point and of each analysis subcommand (a stray % in a help text breaks argparse)."""
+    modules = ("analysis", "calibration.specimen.calibrate", "calibration.resistance.calibrate", "calibration.loop",
+               "lib.sweep", "lib.bench")
+    for module in modules:
+        out = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True, cwd=ROOT)
+        assert out.returncode == 0 and "usage" in out.stdout, f"{module} --help: {out.stderr[-300:]}"
+    from analysis import cli
+
+    commands = cli.build_parser()._subparsers._group_actions[0].choices
+    for name in commands:
+        out = subprocess.run([sys.executable, "-m", "analysis", name, "--help"], capture_output=True, text=True,
+                             cwd=ROOT)
+        assert out.returncode == 0, f"analysis {name} --help: {out.stderr[-300:]}"

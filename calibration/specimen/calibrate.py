@@ -82,7 +82,7 @@ def main(argv=None):
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4], help="the seeds of yade_scripts/specimen.table")
     parser.add_argument("--iterations", type=int, default=4)
     parser.add_argument("--tolerance", type=float, default=0.03,
-                        help="relative, on the peak and on the modulus (the issue asks the peak within 3 %)")
+                        help="relative, on the peak and on the modulus (the issue asks the peak within 3 %%)")
     parser.add_argument("--ductility", type=float, help="bond ductility to start from (default: the file's)")
     parser.add_argument("--results", default=os.path.join(ROOT, "results", "calibration"))
     parser.add_argument("--engine", default=os.environ.get("ENGINE", "local"), choices=("local", "slurm"),
