@@ -58,3 +58,22 @@ def test_a_dry_run_names_a_bed_that_is_not_cached_and_writes_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == [], "a dry run writes nothing"
     # another thickness is another bed
     assert _dry_run("asphalt_thickness_m=0.08", f"cache_dir={tmp_path}")["bed_file"] != found["bed_file"]
+
+
+def test_the_bed_asphalt_layer_lags_the_specimen_calibration_only_where_its_readme_says():
+    """The bed's bond model (asphalt_layer_parameters.json) and the specimen's differ in the bond ductility and
+    strength scatter and by one common factor on moduli and strengths, nothing else: the strength-to-modulus
+    ratios the layer takes (lib/bed.asphalt_bond_strengths) are the specimen's."""
+    import json
+
+    layer = json.loads((pathlib.Path(ROOT) / "calibration" / "bed" / "asphalt_layer_parameters.json").read_text())
+    specimen = json.loads((pathlib.Path(ROOT) / "calibration" / "specimen" / "parameters.json").read_text())
+    layer = {k: v for k, v in layer.items() if not k.startswith("_")}
+    specimen = {k: v for k, v in specimen.items() if not k.startswith("_")}
+    assert layer.keys() == specimen.keys()
+    scaled = [k for k in layer if k.endswith("_young_Pa") or "_bond_" in k]
+    factor = specimen["mortar_young_Pa"] / layer["mortar_young_Pa"]
+    for key in scaled:
+        assert specimen[key] / layer[key] == pytest.approx(factor, rel=1e-9), key
+    for key in set(layer) - set(scaled) - {"bond_ductility", "bond_strength_cv"}:
+        assert specimen[key] == layer[key], key

@@ -36,7 +36,7 @@ readParamsFromTable(
     dt_safety=0.7,
     local_damping=0.3,
     bed_calibration="calibration/bed/parameters.json",
-    asphalt_calibration="calibration/specimen/parameters.json",
+    asphalt_calibration="calibration/bed/asphalt_layer_parameters.json",  # the bond model the shipped beds were settled with
     cache_dir="results/cache",
     results_dir="results",
     run_name="",

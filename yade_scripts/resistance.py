@@ -81,7 +81,7 @@ readParamsFromTable(
     run_dt_safety=1.2,  # timestep / critical timestep during the push (the docstring says why 1.2)
     local_damping=0.3,  # Cundall non-viscous damping: the test is quasi-static
     bed_calibration="calibration/bed/parameters.json",
-    asphalt_calibration="calibration/specimen/parameters.json",
+    asphalt_calibration="calibration/bed/asphalt_layer_parameters.json",  # the bond model the shipped beds were settled with
     calibration_overrides={},  # {name: value} on top of the bed calibration file
     rail_panel_load_kN=0.0,  # switch (issue 6), off in the paper's baseline: dead load of rails and fastenings per sleeper
     shoulder_pressure_coefficient=0.0,  # switch (issue 6), off in the baseline: K of the shoulder ballast on the end faces

@@ -103,7 +103,7 @@ readParamsFromTable(
     dt_safety=0.7,  # timestep / critical timestep while a fresh bed settles (it keys the settled beds)
     run_dt_safety=1.2,  # timestep / critical timestep under the load (the docstring says why 1.2)
     bed_calibration="calibration/bed/parameters.json",
-    asphalt_calibration="calibration/specimen/parameters.json",
+    asphalt_calibration="calibration/bed/asphalt_layer_parameters.json",  # the bond model the shipped beds were settled with
     calibration_overrides={},  # {name: value} on top of the bed calibration file
     cache_dir="results/cache",  # settled beds
     results_dir="results",
