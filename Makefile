@@ -117,7 +117,7 @@ specimen: deps
 	$(PY) -m analysis specimen-scatter $(foreach s,1 2 3 4,$(RESULTS)/specimen/seed$(s)/series.csv) \
 	    --reference calibration/specimen/lab_curve.csv --out $(RESULTS)/specimen/scatter.json
 
-RESISTANCE_KEYS := Q0_kN B Z C N r2_fit r2_vs_measured rmse_vs_measured_kN correlation_vs_measured ballast_friction peak_resistance_kN resistance_at_2mm_kN \
+RESISTANCE_KEYS := Q0_kN B Z C N r2_fit r2_vs_measured rmse_vs_measured_kN correlation_vs_measured ballast_friction peak_resistance_kN resistance_at_2mm_kN inertial_number_push \
 	n_ballast n_asphalt n_subgrade wall_time_s particle_steps_per_s
 resistance: deps shipped-beds
 	$(PY) -m lib.sweep yade_scripts/resistance.table yade_scripts/resistance.py --experiment resistance \

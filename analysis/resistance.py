@@ -316,6 +316,37 @@ def rate_equivalence(y_fast, q_fast, y_slow, q_slow, window_mm=0.5, y_range=(0.5
             "window_mm": window_mm, "n_points": int(ok.sum())}
 
 
+def push_inertial_number(speed_m_s, grain_density_kg_m3, base_pressure_Pa, band_grains=1.0):
+    """Inertial number of a sleeper push, I = gamma_dot * d * sqrt(rho / p) (GDR MiDi 2004).
+
+    The shear is taken across a band ``band_grains`` grains thick under the sleeper's base, so
+    gamma_dot = v / (band_grains * d) and the grain size cancels: I = v / band_grains * sqrt(rho / p).
+    A one-grain band gives the highest (most cautious) estimate. I < 1e-3 is the usual bound of a
+    quasi-static granular flow; between 1e-3 and 1e-1 the flow is dense but inertia counts.
+
+    Parameters
+    ----------
+    speed_m_s : float
+        Push speed (m/s).
+    grain_density_kg_m3 : float
+        Density of the grains as the model's inertia sees them (kg/m^3).
+    base_pressure_Pa : float
+        Normal pressure on the sheared band, e.g. the sleeper's weight over its base (Pa).
+    band_grains : float
+        Thickness of the shear band in grains (-).
+
+    Returns
+    -------
+    float
+        The inertial number (-).
+    """
+    if not (speed_m_s > 0 and grain_density_kg_m3 > 0 and base_pressure_Pa > 0 and band_grains > 0):
+        raise AnalysisInputError(
+            f"inertial number: speed, density, pressure and band must be > 0, got {speed_m_s}, "
+            f"{grain_density_kg_m3}, {base_pressure_Pa}, {band_grains}")
+    return float(speed_m_s / band_grains * np.sqrt(grain_density_kg_m3 / base_pressure_Pa))
+
+
 def rate_equivalence_seeds(fast_curves, slow_curves, window_mm=0.5, y_range=(0.5, 6.0), points=56,
                            tolerance=0.02, confidence=0.95):
     """The 2 % rate test over packings: is the faster push's level within ``tolerance`` of the slower one's?

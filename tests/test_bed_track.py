@@ -88,6 +88,13 @@ def test_resistance_positive_growing_and_fitted(smoke_push):
     for key in ("Q0_kN", "B", "Z", "C", "N", "r2_vs_measured", "rmse_vs_measured_kN", "n_ballast", "n_asphalt",
                 "n_subgrade", "wall_time_s"):
         assert key in summary
+    # the push's inertial number from its own parameters: I = v sqrt(rho / p), the sleeper's weight on its base
+    params = json.loads((smoke_push["root"] / "resistance" / "r" / "params.json").read_text())
+    bed_cal = params["bed_calibration"]
+    pressure = bed_cal["sleeper_mass_per_length_kg_m"] * 9.81 / 0.32 + 1e3 * summary["rail_panel_load_kN"] / (2.6 * 0.32)
+    assert summary["base_pressure_kPa"] == pytest.approx(pressure / 1e3, rel=1e-9)
+    rho = bed_cal["ballast_bulk_density_kg_m3"] / 0.8
+    assert summary["inertial_number_push"] == pytest.approx(summary["push_speed_m_s"] * (rho / pressure) ** 0.5, rel=1e-9)
 
 
 # Not strict: the outcome depends on the machine. The smoke curve is the stick-slip of a handful of crib

@@ -257,3 +257,12 @@ def test_rate_test_over_packings_cli(tmp_path):
         tmp_path / "bad.csv", index=False)
     bad = subprocess.run(cmd[:5] + [str(tmp_path / "bad.csv")] + cmd[6:], capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "bad.csv" in bad.stderr
+
+
+def test_push_inertial_number():
+    # I = v / n * sqrt(rho / p): 0.01 m/s on grains as dense as the pressure is high in Pa -> 0.01
+    assert rs.push_inertial_number(0.01, 2500.0, 2500.0) == pytest.approx(0.01)
+    assert rs.push_inertial_number(0.01, 2500.0, 2500.0, band_grains=10) == pytest.approx(0.001)
+    assert rs.push_inertial_number(0.001, 2500.0, 4 * 2500.0) == pytest.approx(0.0005), "I ~ 1/sqrt(p)"
+    with pytest.raises(AnalysisInputError, match="inertial number"):
+        rs.push_inertial_number(0.01, 2500.0, 0.0)

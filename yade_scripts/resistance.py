@@ -240,9 +240,16 @@ except fit_eq1.AnalysisInputError as exc:
     sys.exit(3)
 versus = fit_eq1.compare_with_reference(insitu["displacement_mm"], insitu["resistance_kN"],
                                         series["displacement_mm"], series["resistance_kN"])
+# The push's inertial number with the shear one grain thick under the base, pressed by the sleeper's weight
+# and the rail panel load: the most cautious reading of "quasi-static" (analysis.resistance.push_inertial_number).
+base_pressure_Pa = (bed_cal["sleeper_mass_per_length_kg_m"] * 9.81 * bed.SLEEPER_LENGTH_M
+                    + 1e3 * p["rail_panel_load_kN"]) / (bed.SLEEPER_LENGTH_M * bed.SLEEPER_BOTTOM_WIDTH_M)
+ballast_grain_density = bed_cal["ballast_bulk_density_kg_m3"] / bed.BALLAST_SOLID_FRACTION_2D
 summary = {
     "experiment": "resistance", "run": run_name, "resolution": p["resolution"], "seed": p["seed"],
     "asphalt_thickness_m": p["asphalt_thickness_m"], "push_speed_m_s": p["push_speed_m_s"],
+    "inertial_number_push": fit_eq1.push_inertial_number(p["push_speed_m_s"], ballast_grain_density, base_pressure_Pa),
+    "base_pressure_kPa": base_pressure_Pa / 1e3,
     "Q0_kN": fit["Q0_kN"], "B": fit["B"], "Z": fit["Z"], "C": fit["C"], "N": fit["N"], "r2_fit": fit["r2"],
     "r2_vs_measured": versus["r2_vs_measured"], "rmse_vs_measured_kN": versus["rmse_vs_measured_kN"],
     "correlation_vs_measured": versus["correlation_vs_measured"], "ballast_friction": model["ballast_friction"],
