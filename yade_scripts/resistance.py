@@ -51,9 +51,14 @@ paper's rate. Measured at default resolution, seed 1, over 0.5-6 mm after a
   above the 0.02 m/s curve over 0.5-6 mm.
 At 1.2 of the critical step (2026-12-18) the levels over 0.5-6 mm were 3.3 %
 apart (6.97 kN at 1 mm/s, 6.75 at 0.02 m/s; 16 % point by point), both
-sleepers rising ~1 mm by 2 mm. The 2 % equivalence to the paper's rate is
-therefore not shown. With one seed, a rate effect cannot be told from another
-path of the same chaotic push.
+sleepers rising ~1 mm by 2 mm. With one seed, a rate effect cannot be told from
+another path of the same chaotic push: three 0.02 m/s pushes of seed 1 that
+differ only in the step (1.15 / 1.20 / 1.25 of the critical) are up to 6.4 %
+apart in level. Over three packings (make resistance-rate-seeds, 2026-12-18)
+the 0.02 m/s level is -3 / +18 / +33 % from the 1 mm/s one: mean +16 %, 95 %
+interval -29 ... +61 %. The 2 % equivalence to the paper's rate is therefore
+not shown; the push's inertial number (summary.json: 0.015 at 0.02 m/s,
+7.4e-4 at 1 mm/s) says the default push is faster than quasi-static.
 
 Run:   yade -n -x yade_scripts/resistance.py [name=value ...]
 Writes results/resistance/<run>/{series.csv, params.json, summary.json, resistance.png[, vtk/]}.
