@@ -151,7 +151,7 @@ resistance-rate-seeds: deps shipped-beds
 	$(PY) -m analysis resistance-rate-seeds \
 	    --fast $(RESULTS)/resistance/seed1/series.csv $(foreach s,$(RATE_SEED_RUNS),$(RESULTS)/resistance/$(s)-push0.02/series.csv) \
 	    --slow $(RESULTS)/resistance/seed1-push0.001/series.csv $(foreach s,$(RATE_SEED_RUNS),$(RESULTS)/resistance/$(s)-push0.001/series.csv) \
-	    --out $(RESULTS)/resistance/rate_seeds.json
+	    --out $(RESULTS)/resistance/rate_seeds.json --figure $(RESULTS)/resistance/rate_seeds.png
 
 # The sweeps run as parallel single-thread yade jobs; a failed row fails the target.
 thickness: deps shipped-beds

@@ -174,6 +174,39 @@ def speed_ensemble_figure(ensemble, path):
     _save(fig, path)
 
 
+def rate_seeds_figure(smoothed, result, path, labels=None):
+    """The rate test over packings: each packing's smoothed curves at both rates, and the level differences.
+
+    ``smoothed`` is a list of (y_mm, fast_kN, slow_kN) per packing (running means on a common grid);
+    ``result`` is ``analysis.resistance.rate_equivalence_seeds``'s result.
+    """
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4.2), gridspec_kw={"width_ratios": [3, 2]})
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    labels = labels or [f"packing {k + 1}" for k in range(len(smoothed))]
+    for k, (y, fast, slow) in enumerate(smoothed):
+        colour = colours[k % len(colours)]
+        left.plot(y, slow, "-", color=colour, label=f"{labels[k]}: slower push")
+        left.plot(y, fast, "--", color=colour, label=f"{labels[k]}: faster push")
+    left.set_xlabel("sleeper displacement y (mm)")
+    left.set_ylabel("resistance Q (kN), running mean")
+    left.legend(fontsize=7)
+    tol = 100 * result["tolerance"]
+    diffs = [100 * pair["level_difference"] for pair in result["pairs"]]
+    right.axhspan(-tol, tol, color="0.85", label=f"±{tol:g} % (the equivalence asked)")
+    right.axhline(0, color="0.5", lw=0.8)
+    right.plot(range(1, len(diffs) + 1), diffs, "o", color="tab:blue", label="each packing")
+    low, high = (100 * v for v in result["level_difference_ci"])
+    mean = 100 * result["level_difference_mean"]
+    right.errorbar([len(diffs) + 1], [mean], yerr=[[mean - low], [high - mean]], fmt="s", color="tab:red", capsize=5,
+                   label=f"mean, {100 * result['confidence']:g} % interval")
+    right.set_xticks(range(1, len(diffs) + 2), labels + ["mean"], fontsize=8)
+    right.set_ylabel("level: (faster - slower) / slower (%)")
+    right.legend(fontsize=7)
+    verdict = "equivalent" if result["equivalent_within_tolerance"] else "not shown equivalent"
+    fig.suptitle(f"longitudinal resistance at two push rates over {len(diffs)} packings: {verdict} within ±{tol:g} %")
+    _save(fig, path)
+
+
 def loop_figure(x, measured, baseline, after, x_label, y_label, path, title="closed loop", after_label="with the effect",
                 after_residual_label="residual after"):
     """Measured vs baseline vs the model with the chosen mechanism, and the residuals before and after.

@@ -44,6 +44,8 @@ the Jacobian at the solution) and ``jacobian_condition`` say how well each
 parameter is determined. When an exponent is fitted the softening term is kept
 the higher power, Z > 1/N.
 """
+import os
+
 import numpy as np
 from scipy import linalg, optimize, stats
 
@@ -440,6 +442,7 @@ def register_cli(subparsers):
     seeds.add_argument("--window-mm", type=float, default=0.5)
     seeds.add_argument("--tolerance", type=float, default=0.02, help="relative level difference allowed (0.02)")
     seeds.add_argument("--out", help="also write the result to this JSON file (whole or not at all)")
+    seeds.add_argument("--figure", help="also draw the curves and the level differences to this PNG")
     seeds.add_argument("--json", action="store_true", help="print JSON")
     seeds.set_defaults(func=_rate_seeds_cli)
     cmd = subparsers.add_parser("fit-resistance",
@@ -479,11 +482,21 @@ def _rate_seeds_cli(args):
     from analysis.cli import print_result
     from analysis.io import write_json
 
-    result = rate_equivalence_seeds(_read_pushes(args.fast), _read_pushes(args.slow), window_mm=args.window_mm,
-                                    tolerance=args.tolerance)
+    fast, slow = _read_pushes(args.fast), _read_pushes(args.slow)
+    result = rate_equivalence_seeds(fast, slow, window_mm=args.window_mm, tolerance=args.tolerance)
     result = {"fast": list(args.fast), "slow": list(args.slow), **result}
     if args.out:
         write_json(args.out, result)
+    if args.figure:
+        from analysis.figures import rate_seeds_figure
+
+        at = np.linspace(0.0, 6.0, 121)
+        smoothed = [(at, running_mean(*f, args.window_mm, at), running_mean(*s, args.window_mm, at))
+                    for f, s in zip(fast, slow)]
+        # a run folder's name without its rate ("seed2-push0.02" -> "seed2"): the packing
+        labels = [os.path.basename(os.path.dirname(os.path.abspath(path))).split("-push")[0] or path
+                  for path in args.fast]
+        rate_seeds_figure(smoothed, result, args.figure, labels=labels)
     print_result(result, args.json)
     return 0
 

@@ -245,14 +245,15 @@ def test_rate_test_over_packings_cli(tmp_path):
             path = tmp_path / f"{name}{k}.csv"
             pd.DataFrame({"displacement_mm": y, "resistance_kN": q}).to_csv(path, index=False)
             paths[name].append(str(path))
-    out_file = tmp_path / "rate_seeds.json"
+    out_file, figure = tmp_path / "rate_seeds.json", tmp_path / "rate_seeds.png"
     cmd = [sys.executable, "-m", "analysis", "resistance-rate-seeds", "--fast", *paths["fast"],
-           "--slow", *paths["slow"], "--out", str(out_file), "--json"]
+           "--slow", *paths["slow"], "--out", str(out_file), "--json", "--figure", str(figure)]
     done = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 0, done.stderr
     printed = json.loads(done.stdout)
     assert printed["level_difference_mean"] < -0.05 and printed["n_pairs"] == 3
     assert json.loads(out_file.read_text())["level_difference_ci"] == printed["level_difference_ci"]
+    assert figure.read_bytes().startswith(b"\x89PNG")
     pd.DataFrame({"displacement_mm": [0.0, 1.0], "resistance_kN": [1.0, float("nan")]}).to_csv(
         tmp_path / "bad.csv", index=False)
     bad = subprocess.run(cmd[:5] + [str(tmp_path / "bad.csv")] + cmd[6:], capture_output=True, text=True, cwd=ROOT)
