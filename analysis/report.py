@@ -1250,6 +1250,28 @@ def speed_ensemble_paragraph(tree):
             f"{paper_value('speed.amp_160'):g} g, both rising with speed (one figure per speed, no spread given).")
 
 
+def rate_paragraph(tree):
+    """The 2 % rate test over packings, if run (str): each packing's level difference between the default
+    push and the paper's 1 mm/s, the mean with its interval, and the verdict."""
+    rate = tree.json("resistance", "rate_seeds.json")
+    try:
+        diffs = [100 * float(pair["level_difference"]) for pair in rate["pairs"]]
+        low, high = (100 * float(v) for v in rate["level_difference_ci"])
+        mean, tol = 100 * float(rate["level_difference_mean"]), 100 * float(rate["tolerance"])
+        confidence, equivalent = 100 * float(rate["confidence"]), bool(rate["equivalent_within_tolerance"])
+        p_value = finite(rate.get("p_no_rate_effect"))
+    except (KeyError, TypeError, ValueError):
+        return (f"The push-rate test over packings: {MISSING} (make resistance-rate-seeds: seeds 1-3 pushed at "
+                f"0.02 m/s and at the paper's 1 mm/s, ~1.5 h on 2 cores; not part of make study).")
+    verdict = (f"equivalent within ±{tol:g} %" if equivalent else
+               f"not shown equivalent within ±{tol:g} % (the interval must lie inside it)")
+    p_text = f", p = {p_value:.2g} for no rate effect" if p_value is not None else ""
+    return (f"{len(diffs)} packings, each pushed at both rates. Level of the faster push over 0.5-6 mm against the "
+            f"slower: {' / '.join(f'{d:+.1f}' for d in diffs)} %; mean {mean:+.1f} %, {confidence:g} % interval "
+            f"{low:+.0f} … {high:+.0f} %{p_text}: {verdict}. The paper pushes at 1 mm/s (§2.2); make study's "
+            f"resistance rows push at make resistance's rate (results/resistance/summary.json: push_speed_m_s).")
+
+
 def doubtful_paragraphs(tree, ours, extras):
     """Short factual paragraphs on the paper's doubtful numbers, with ours where present (list of str)."""
     out = []
@@ -1462,6 +1484,11 @@ def run_figures(tree, extras=None):
         specs.append((tree.path("speed", "speed_spectra.png"),
                       "Fig. 16 (§3.4): ballast acceleration spectra at 80/120/160 km/h (SYNTHESIZED loads)",
                       "speed", runs))
+    if tree.exists("resistance", "rate_seeds.png"):
+        specs.append((tree.path("resistance", "rate_seeds.png"),
+                      "§2.2 push rate over packings: each packing's resistance at the default rate and at the paper's "
+                      "1 mm/s, and the level differences against the ±2 % asked", "resistance",
+                      _runs_with(tree, "resistance", "summary.json")))
     if tree.exists("speed_seeds", "speed_seeds.png"):
         specs.append((tree.path("speed_seeds", "speed_seeds.png"),
                       "Fig. 16 (§3.4) over packings: each run's spectrum peak, centroid and peak acceleration against "
@@ -1688,6 +1715,8 @@ def build_document(results_dir, with_figures=True):
 
     blocks.append(("h3", "Train speed over packings (make speed-seeds, results/speed_seeds/)"))
     blocks.append(("p", speed_ensemble_paragraph(tree)))
+    blocks.append(("h3", "Push rate of the resistance test over packings (make resistance-rate-seeds)"))
+    blocks.append(("p", rate_paragraph(tree)))
 
     blocks.append(("h2", "3. Closed loop: residual diagnosis of measured vs simulated (results/loop/)"))
     loop = loop_table(tree)

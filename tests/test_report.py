@@ -383,3 +383,15 @@ def test_specimen_r2_rows_name_the_seeds_scatter_bound_where_it_was_measured(bui
     (results_tree / "specimen" / "scatter.json").unlink()
     md, _ = build(results_tree, tmp_path / "report")
     assert "caps" not in md_rows(md)["specimen.r2_pre"][quantity]
+
+
+def test_the_push_rate_test_over_packings_is_reported_with_its_verdict(built, tmp_path):
+    md, _, _ = built
+    section = md.split("### Push rate of the resistance test over packings")[1].split("## 3.")[0]
+    assert "2 packings" in section and "+5.0 / -1.0 %" in section
+    assert "mean +2.0 %, 95 % interval -36 … +40 %, p = 0.64" in section
+    assert "not shown equivalent within ±2 %" in section
+    empty = tmp_path / "results"
+    empty.mkdir()
+    md_empty, _ = build(empty, tmp_path / "report")
+    assert "push-rate test over packings: missing (make resistance-rate-seeds" in md_empty
