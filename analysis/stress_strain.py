@@ -130,6 +130,16 @@ def fit_two_stage(strain, stress):
     }
 
 
+def _on_reference_strains(ref_strain, strain, stress):
+    """``stress`` interpolated onto ``ref_strain`` within the curve's own strain range, NaN outside it."""
+    order = np.argsort(strain)
+    strain, stress = strain[order], stress[order]
+    out = np.full(len(ref_strain), np.nan)
+    inside = (ref_strain >= strain[0]) & (ref_strain <= strain[-1])
+    out[inside] = np.interp(ref_strain[inside], strain, stress)
+    return out
+
+
 def compare_with_reference(ref_strain, ref_stress, strain, stress):
     """R^2 of a curve against a reference curve, per stage of the reference.
 
@@ -145,10 +155,9 @@ def compare_with_reference(ref_strain, ref_stress, strain, stress):
     """
     ref_strain, ref_stress = _checked(ref_strain, ref_stress)
     strain, stress = _checked(strain, stress)
-    order = np.argsort(strain)
-    strain, stress = strain[order], stress[order]
+    on_ref = _on_reference_strains(ref_strain, strain, stress)
     i = int(np.argmax(ref_stress))
-    inside = (ref_strain >= strain[0]) & (ref_strain <= strain[-1])
+    inside = np.isfinite(on_ref)
     result = {}
     for stage, mask in (("pre_peak", np.arange(len(ref_strain)) <= i), ("post_peak", np.arange(len(ref_strain)) >= i)):
         sel = mask & inside
@@ -156,7 +165,7 @@ def compare_with_reference(ref_strain, ref_stress, strain, stress):
             result[f"r2_{stage}"] = float("nan")
             result[f"rmse_{stage}_MPa"] = float("nan")
         else:
-            predicted = np.interp(ref_strain[sel], strain, stress)
+            predicted = on_ref[sel]
             result[f"r2_{stage}"] = r_squared(ref_stress[sel], predicted)
             result[f"rmse_{stage}_MPa"] = float(np.sqrt(np.mean((ref_stress[sel] - predicted) ** 2)))
         result[f"n_reference_{stage.split('_')[0]}"] = int(sel.sum())  # not n_pre/n_post: those count the fitted curve
@@ -204,10 +213,7 @@ def seed_scatter(ref_strain, ref_stress, curves, names=None):
             strain, stress = _checked(strain, stress)
         except AnalysisInputError as exc:
             raise AnalysisInputError(f"{names[k] if names else f'run {k + 1}'}: {exc}") from None
-        order = np.argsort(strain)
-        strain, stress = strain[order], stress[order]
-        inside = (ref_strain >= strain[0]) & (ref_strain <= strain[-1])
-        grid[k, inside] = np.interp(ref_strain[inside], strain, stress)
+        grid[k] = _on_reference_strains(ref_strain, strain, stress)
     covered = np.sum(np.isfinite(grid), axis=0) >= 2
     i = int(np.argmax(ref_stress))
     index = np.arange(len(ref_strain))
