@@ -247,7 +247,7 @@ versus = fit_eq1.compare_with_reference(insitu["displacement_mm"], insitu["resis
                                         series["displacement_mm"], series["resistance_kN"])
 # The push's inertial number with the shear one grain thick under the base, pressed by the sleeper's weight
 # and the rail panel load: the most cautious reading of "quasi-static" (analysis.resistance.push_inertial_number).
-base_pressure_Pa = (bed_cal["sleeper_mass_per_length_kg_m"] * 9.81 * bed.SLEEPER_LENGTH_M
+base_pressure_Pa = (bed_cal["sleeper_mass_per_length_kg_m"] * shoulder.GRAVITY_M_S2 * bed.SLEEPER_LENGTH_M
                     + 1e3 * p["rail_panel_load_kN"]) / (bed.SLEEPER_LENGTH_M * bed.SLEEPER_BOTTOM_WIDTH_M)
 ballast_grain_density = bed_cal["ballast_bulk_density_kg_m3"] / bed.BALLAST_SOLID_FRACTION_2D
 summary = {
