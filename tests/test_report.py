@@ -80,6 +80,18 @@ def md_rows(md):
     return rows
 
 
+def section(md, heading):
+    """The text of summary.md under a ``### heading`` of section 2, up to section 3."""
+    return md.split(f"### {heading}")[1].split("## 3.")[0]
+
+
+def build_empty(tmp_path):
+    """The report of an empty results tree: (summary.md text, index.html text)."""
+    empty = tmp_path / "results"
+    empty.mkdir()
+    return build(empty, tmp_path / "report")
+
+
 def html_row(page, row_id):
     match = re.search(r'<tr id="row-' + re.escape(row_id) + r'">(.*?)</tr>', page)
     assert match, f"no HTML row {row_id}"
@@ -159,16 +171,14 @@ def test_speed_rows_carry_the_spectrum_centroid_where_the_run_recorded_it(built)
 
 def test_the_speed_study_over_packings_is_reported_with_its_trend_test(built, tmp_path):
     md, _, _ = built
-    section = md.split("### Train speed over packings")[1].split("## 3.")[0]
-    assert "3/3/3 runs at 80 / 120 / 160 km/h" in section
-    assert "Median spectrum peak 43 / 42 / 36 Hz" in section  # the 490 Hz jump does not move the median
-    assert "peak acceleration 0.60 ± 0.20 / 0.57 ± 0.06 / 0.73 ± 0.15 g" in section
-    assert "peak frequency -0.05 ± 1.6 Hz per km/h (p = 0.98; no rise beyond the scatter)" in section
-    assert "peak acceleration +0.0025 ± 0.001 g per km/h (p = 0.04; rises beyond the scatter)" in section
-    assert "1089 / 2669 / 3188 Hz" in section
-    empty = tmp_path / "results"
-    empty.mkdir()
-    md_empty, _ = build(empty, tmp_path / "report")
+    text = section(md, "Train speed over packings")
+    assert "3/3/3 runs at 80 / 120 / 160 km/h" in text
+    assert "Median spectrum peak 43 / 42 / 36 Hz" in text  # the 490 Hz jump does not move the median
+    assert "peak acceleration 0.60 ± 0.20 / 0.57 ± 0.06 / 0.73 ± 0.15 g" in text
+    assert "peak frequency -0.05 ± 1.6 Hz per km/h (p = 0.98; no rise beyond the scatter)" in text
+    assert "peak acceleration +0.0025 ± 0.001 g per km/h (p = 0.04; rises beyond the scatter)" in text
+    assert "1089 / 2669 / 3188 Hz" in text
+    md_empty, _ = build_empty(tmp_path)
     assert "over several packings: missing (make speed-seeds" in md_empty
 
 
@@ -204,9 +214,7 @@ def test_a_missing_result_is_missing_never_a_number(results_tree, tmp_path):
 
 
 def test_an_empty_results_tree_gives_a_report_of_missing_values(tmp_path):
-    empty = tmp_path / "results"
-    empty.mkdir()
-    md, page = build(empty, tmp_path / "report")
+    md, page = build_empty(tmp_path)
     rows = md_rows(md)
     for key in ALL_IDS:
         cell = rows[key][MD_COLUMNS["ours"]]
@@ -254,14 +262,14 @@ def test_closed_loop_table(results_tree, tmp_path):
 
 def test_doubtful_section_inserts_our_numbers(built):
     md, _, _ = built
-    section = md.split("## 4. Paper figures that look physically doubtful")[1].split("## 5.")[0]
-    assert "4.53/4.23/4.02 cm" in section and "1.64/1.79/1.72 MPa" in section
-    assert "2A = 0.88/0.52/0.32 m/s" in section and "1.15/0.89/0.65 m/s" in section
-    assert "4.92 cm per cycle" in section
-    assert "near y = 4.2 mm" in section
-    assert "thickness/t16cm" in section and "resistance/seed1" in section
-    assert "it changes sign" in section
-    assert "the thickness results are missing" not in section
+    text = md.split("## 4. Paper figures that look physically doubtful")[1].split("## 5.")[0]
+    assert "4.53/4.23/4.02 cm" in text and "1.64/1.79/1.72 MPa" in text
+    assert "2A = 0.88/0.52/0.32 m/s" in text and "1.15/0.89/0.65 m/s" in text
+    assert "4.92 cm per cycle" in text
+    assert "near y = 4.2 mm" in text
+    assert "thickness/t16cm" in text and "resistance/seed1" in text
+    assert "it changes sign" in text
+    assert "the thickness results are missing" not in text
 
 
 def test_outputs_are_written_atomically(built):
@@ -387,11 +395,9 @@ def test_specimen_r2_rows_name_the_seeds_scatter_bound_where_it_was_measured(bui
 
 def test_the_push_rate_test_over_packings_is_reported_with_its_verdict(built, tmp_path):
     md, _, _ = built
-    section = md.split("### Push rate of the resistance test over packings")[1].split("## 3.")[0]
-    assert "2 packings" in section and "+5.0 / -1.0 %" in section
-    assert "mean +2.0 %, 95 % interval -36 … +40 %, p = 0.64" in section
-    assert "not shown equivalent within ±2 %" in section
-    empty = tmp_path / "results"
-    empty.mkdir()
-    md_empty, _ = build(empty, tmp_path / "report")
+    text = section(md, "Push rate of the resistance test over packings")
+    assert "2 packings" in text and "+5.0 / -1.0 %" in text
+    assert "mean +2.0 %, 95 % interval -36 … +40 %, p = 0.64" in text
+    assert "not shown equivalent within ±2 %" in text
+    md_empty, _ = build_empty(tmp_path)
     assert "push-rate test over packings: missing (make resistance-rate-seeds" in md_empty
