@@ -302,9 +302,16 @@ def rate_equivalence(y_fast, q_fast, y_slow, q_slow, window_mm=0.5, y_range=(0.5
     at = np.linspace(y_range[0], y_range[1], points)
     fast = running_mean(y_fast, q_fast, window_mm, at)
     slow = running_mean(y_slow, q_slow, window_mm, at)
+    # the windows at the ends reach past the shorter curve: the data compared end with it
+    data_range = (max(np.min(y_fast), np.min(y_slow)), min(np.max(y_fast), np.max(y_slow)))
+    return _compare_smoothed(at, fast, slow, data_range, window_mm, y_range)
+
+
+def _compare_smoothed(at, fast, slow, data_range, window_mm, y_range):
+    """rate_equivalence's figures of two curves already smoothed over ``window_mm`` onto the grid ``at`` (mm)."""
     ok = np.isfinite(fast) & np.isfinite(slow)
     if ok.sum() < MIN_POINTS:
-        raise AnalysisInputError(f"the two curves overlap on {ok.sum()} of {points} points of {y_range} mm")
+        raise AnalysisInputError(f"the two curves overlap on {ok.sum()} of {len(at)} points of {y_range} mm")
     diff = np.abs(fast[ok] - slow[ok])
     mean_slow, mean_fast = float(np.mean(slow[ok])), float(np.mean(fast[ok]))
     return {"mean_abs_difference_kN": float(diff.mean()), "mean_slow_kN": mean_slow, "mean_fast_kN": mean_fast,
@@ -312,9 +319,7 @@ def rate_equivalence(y_fast, q_fast, y_slow, q_slow, window_mm=0.5, y_range=(0.5
             "level_difference": (mean_fast - mean_slow) / abs(mean_slow),
             "max_relative_difference": float(diff.max() / abs(mean_slow)),
             "y_range_mm": list(y_range),
-            # the windows at the ends reach past the shorter curve: the data compared end with it
-            "compared_range_mm": [float(max(at[ok].min(), np.min(y_fast), np.min(y_slow))),
-                                  float(min(at[ok].max(), np.max(y_fast), np.max(y_slow)))],
+            "compared_range_mm": [float(max(at[ok].min(), data_range[0])), float(min(at[ok].max(), data_range[1]))],
             "window_mm": window_mm, "n_points": int(ok.sum())}
 
 
@@ -401,16 +406,11 @@ def rate_equivalence_seeds(fast_curves, slow_curves, window_mm=0.5, y_range=(0.5
         low = high = mean
         p_value = float("nan")
     at = np.linspace(y_range[0], y_range[1], points)
-    # The mean curves on the grid, then through rate_equivalence as one pair (a window of one grid step
-    # leaves the already smoothed means as they are).
-    means = []
-    for curves in (fast_curves, slow_curves):
-        smoothed = np.array([running_mean(y, q, window_mm, at) for y, q in curves])
-        means.append(np.mean(smoothed, axis=0))
+    # each curve smoothed onto the grid, then the packings' mean at each rate, compared as one pair
+    means = [np.mean([running_mean(y, q, window_mm, at) for y, q in curves], axis=0)
+             for curves in (fast_curves, slow_curves)]
     ok = np.isfinite(means[0]) & np.isfinite(means[1])
-    step = at[1] - at[0]
-    mean_curves = rate_equivalence(at[ok], means[0][ok], at[ok], means[1][ok], window_mm=0.5 * step,
-                                   y_range=y_range, points=points)
+    mean_curves = _compare_smoothed(at, means[0], means[1], (at[ok].min(), at[ok].max()), window_mm, y_range)
     levels_fast = np.array([pair["mean_fast_kN"] for pair in pairs])
     levels_slow = np.array([pair["mean_slow_kN"] for pair in pairs])
     return {
