@@ -20,9 +20,9 @@ help:
 	@echo "make study ENGINE=slurm  the same on a SLURM cluster (docs/cluster.md)"
 	@echo "make test                the test suite (smoke resolution)"
 	@echo "make specimen            uniaxial compression of the asphalt specimen (default resolution)"
-	@echo "make resistance          longitudinal ballast resistance of a sleeper (default resolution)"
-	@echo "make resistance-rate     the default push (0.02 m/s) against the paper's 1 mm/s (RATE_SLOW m/s; ~50 min): same curve within 2 %?"
-	@echo "make resistance-rate-seeds  the same over three packings: the rate effect with its 95 % interval (~1.5 h on 2 cores)"
+	@echo "make resistance          longitudinal ballast resistance of a sleeper, pushed at the paper's 1 mm/s (default resolution; ~55 min)"
+	@echo "make resistance-rate     a faster push (RATE_FAST, 0.02 m/s) against the 1 mm/s one: same curve within 2 %?"
+	@echo "make resistance-rate-seeds  the same over three packings: the rate effect with its 95 % interval (~1 h 10 min on 2 cores)"
 	@echo "make thickness           Eq. 2 sleeper load on 8/16/24 cm asphalt beds (Table 4, Figures 12-14)"
 	@echo "make speed               80/120/160 km/h sleeper loads on the 16 cm bed (Figure 16)"
 	@echo "make speed-seeds         the speed study on two more packings: spectrum peak and centroid with their spread (~30 min)"
@@ -63,12 +63,13 @@ test: deps
 # (one step after the other, each step's last run ran beside an idle slot). A step starts when the
 # steps it needs are done: resistance, thickness, speed and the loop after beds (which loads the shipped
 # 8/16/24 cm beds, or settles them with FRESH_BEDS=1 or when they are stale); the loop of each experiment
-# (its own process) after the run it starts from; report last. A free slot goes to the waiting run with the
-# longest chain of runs still ahead of it (STUDY_PRIORITY_<step>, lower first): the resistance and its
+# (its own process) after the run it starts from (the resistance loop's is its own 0.02 m/s push, so it
+# does not wait for the 1 mm/s one); the rate check (the two seed-1 pushes compared) after both; report
+# last. A free slot goes to the waiting run with the longest chain of runs still ahead of it (STUDY_PRIORITY_<step>, lower first): the resistance and its
 # two-stage loop, the 16 cm track row and its loop, the specimen seeds, the speed rows, and last the
 # specimen's loop, whose short runs fill the end. Each step's lines are prefixed with its name. The wall time
 # and where the beds came from go to results/study_wall_time.json (make bench reports it).
-STUDY_TARGETS := specimen beds resistance thickness speed loop report
+STUDY_TARGETS := specimen beds resistance thickness speed loop resistance-rate report
 # runs a step's sweep or loop starts at once (they queue for the pool's slots): the largest table's rows
 STUDY_QUEUE := 4
 STUDY_STEPS := $(addprefix study.,$(patsubst loop,loop.specimen loop.resistance loop.track,$(STUDY_TARGETS)))
@@ -96,7 +97,7 @@ study: deps
 study-steps: $(STUDY_STEPS)
 study.resistance study.thickness study.speed study.loop.resistance study.loop.track: $(call study_step,beds)
 study.loop.specimen: $(call study_step,specimen)
-study.loop.resistance: $(call study_step,resistance)
+study.resistance-rate: $(call study_step,resistance) $(call study_step,loop.resistance)
 study.loop.track: $(call study_step,thickness)
 study.report: $(filter-out study.report,$(STUDY_STEPS))
 # not .PHONY (make skips pattern rules for phony targets); no file of these names is ever made
@@ -125,32 +126,34 @@ resistance: deps shipped-beds
 	$(PY) -m analysis aggregate $(RESULTS)/resistance --runs seed1 --keys $(RESISTANCE_KEYS) \
 	    --out $(RESULTS)/resistance/summary.json
 
-# Is the default push quasi-static? The same bed pushed at RATE_SLOW (m/s), compared with make resistance's
-# run after a 0.5 mm running mean (stick-slip): results/resistance/rate_check.json.
-RATE_SLOW ?= 0.001
+# Would a faster push do? make resistance's 1 mm/s run against the same bed pushed at RATE_FAST (m/s; the
+# loop's screening push seed1-push0.02, made if missing, by make study's loop among others), compared after
+# a 0.5 mm running mean (stick-slip): results/resistance/rate_check.json.
+RATE_FAST ?= 0.02
 resistance-rate: deps shipped-beds
 	@test -f $(RESULTS)/resistance/seed1/series.csv || $(MAKE) --no-print-directory resistance
-	$(YADE) yade_scripts/resistance.py resolution=default seed=1 push_speed_m_s=$(RATE_SLOW) \
-	    run_name=seed1-push$(RATE_SLOW) results_dir=$(RESULTS)
-	$(PY) -m analysis resistance-rate $(RESULTS)/resistance/seed1/series.csv \
-	    $(RESULTS)/resistance/seed1-push$(RATE_SLOW)/series.csv --json > $(RESULTS)/resistance/rate_check.json.tmp
+	@test -f $(RESULTS)/resistance/seed1-push$(RATE_FAST)/series.csv || \
+	    $(YADE) yade_scripts/resistance.py resolution=default seed=1 push_speed_m_s=$(RATE_FAST) \
+	    run_name=seed1-push$(RATE_FAST) results_dir=$(RESULTS)
+	$(PY) -m analysis resistance-rate $(RESULTS)/resistance/seed1-push$(RATE_FAST)/series.csv \
+	    $(RESULTS)/resistance/seed1/series.csv --json > $(RESULTS)/resistance/rate_check.json.tmp
 	mv $(RESULTS)/resistance/rate_check.json.tmp $(RESULTS)/resistance/rate_check.json
 	@cat $(RESULTS)/resistance/rate_check.json
 
 # The same test over three packings: make resistance-rate's seed-1 pair (made if missing) and
 # resistance_rate_seeds.table's seeds 2 and 3 at 1 mm/s and 0.02 m/s on the beds of speed_beds.table; rows
-# with a valid result are not run again (~1 h 20 min on 2 cores from scratch, +20 min for the beds).
+# with a valid result are not run again (~1 h 10 min on 2 cores after make study, +20 min for the beds).
 # Mean level difference with its 95 % interval, equivalent within 2 % or not: results/resistance/rate_seeds.json.
 RATE_SEED_RUNS := seed2 seed3
 resistance-rate-seeds: deps shipped-beds
-	@test -f $(RESULTS)/resistance/seed1-push0.001/series.csv || $(MAKE) --no-print-directory resistance-rate RATE_SLOW=0.001
+	$(MAKE) --no-print-directory resistance-rate RATE_FAST=0.02
 	$(PY) -m lib.sweep yade_scripts/speed_beds.table yade_scripts/bed.py --experiment bed \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) --rows missing resolution="'default'"
 	$(PY) -m lib.sweep yade_scripts/resistance_rate_seeds.table yade_scripts/resistance.py --experiment resistance \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) --rows missing resolution="'default'"
 	$(PY) -m analysis resistance-rate-seeds \
-	    --fast $(RESULTS)/resistance/seed1/series.csv $(foreach s,$(RATE_SEED_RUNS),$(RESULTS)/resistance/$(s)-push0.02/series.csv) \
-	    --slow $(RESULTS)/resistance/seed1-push0.001/series.csv $(foreach s,$(RATE_SEED_RUNS),$(RESULTS)/resistance/$(s)-push0.001/series.csv) \
+	    --fast $(RESULTS)/resistance/seed1-push0.02/series.csv $(foreach s,$(RATE_SEED_RUNS),$(RESULTS)/resistance/$(s)-push0.02/series.csv) \
+	    --slow $(RESULTS)/resistance/seed1/series.csv $(foreach s,$(RATE_SEED_RUNS),$(RESULTS)/resistance/$(s)-push0.001/series.csv) \
 	    --out $(RESULTS)/resistance/rate_seeds.json --figure $(RESULTS)/resistance/rate_seeds.png
 
 # The sweeps run as parallel single-thread yade jobs; a failed row fails the target.

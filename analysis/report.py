@@ -1251,8 +1251,10 @@ def speed_ensemble_paragraph(tree):
 
 
 def rate_paragraph(tree):
-    """The 2 % rate test over packings, if run (str): each packing's level difference between the default
-    push and the paper's 1 mm/s, the mean with its interval, and the verdict."""
+    """Whether a faster push gives the paper's 1 mm/s curve within 2 % (str): over packings if run (each
+    packing's level difference, the mean with its interval, the verdict), else make study's seed-1 pair."""
+    study_rate = ("make study pushes at the paper's 1 mm/s (§2.2; results/resistance/summary.json: "
+                  "push_speed_m_s); the closed loop screens its candidates at 0.02 m/s.")
     rate = tree.json("resistance", "rate_seeds.json")
     try:
         diffs = [100 * float(pair["level_difference"]) for pair in rate["pairs"]]
@@ -1261,15 +1263,30 @@ def rate_paragraph(tree):
         confidence, equivalent = 100 * float(rate["confidence"]), bool(rate["equivalent_within_tolerance"])
         p_value = finite(rate.get("p_no_rate_effect"))
     except (KeyError, TypeError, ValueError):
-        return (f"The push-rate test over packings: {MISSING} (make resistance-rate-seeds: seeds 1-3 pushed at "
-                f"0.02 m/s and at the paper's 1 mm/s, ~1.5 h on 2 cores; not part of make study).")
+        return f"{_rate_pair_sentence(tree)} The push-rate test over packings: {MISSING} " \
+               f"(make resistance-rate-seeds: seeds 2 and 3 pushed at 0.02 m/s and at 1 mm/s, ~1 h 10 min on " \
+               f"2 cores after make study; not part of it). {study_rate}"
     verdict = (f"equivalent within ±{tol:g} %" if equivalent else
                f"not shown equivalent within ±{tol:g} % (the interval must lie inside it)")
     p_text = f", p = {p_value:.2g} for no rate effect" if p_value is not None else ""
     return (f"{len(diffs)} packings, each pushed at both rates. Level of the faster push over 0.5-6 mm against the "
             f"slower: {' / '.join(f'{d:+.1f}' for d in diffs)} %; mean {mean:+.1f} %, {confidence:g} % interval "
-            f"{low:+.0f} … {high:+.0f} %{p_text}: {verdict}. The paper pushes at 1 mm/s (§2.2); make study's "
-            f"resistance rows push at make resistance's rate (results/resistance/summary.json: push_speed_m_s).")
+            f"{low:+.0f} … {high:+.0f} %{p_text}: {verdict}. {study_rate}")
+
+
+def _rate_pair_sentence(tree):
+    """make study's seed-1 pair (results/resistance/rate_check.json: the loop's 0.02 m/s push against the
+    1 mm/s one), or that it is missing (str)."""
+    pair = tree.json("resistance", "rate_check.json")
+    try:
+        level, point = 100 * float(pair["level_difference"]), 100 * float(pair["relative_difference"])
+        fast, slow = float(pair["mean_fast_kN"]), float(pair["mean_slow_kN"])
+    except (KeyError, TypeError, ValueError):
+        return f"Seed 1 at 0.02 m/s against 1 mm/s: {MISSING} (make resistance-rate)."
+    return (f"Seed 1, 0.02 m/s against 1 mm/s over 0.5-6 mm (results/resistance/rate_check.json): level "
+            f"{fast:.2f} against {slow:.2f} kN ({level:+.1f} %; {point:.0f} % point by point). One packing cannot "
+            f"tell a rate effect from another path of the same chaotic push (yade_scripts/resistance.py's "
+            f"docstring: same-rate pushes differ up to 6 %).")
 
 
 def doubtful_paragraphs(tree, ours, extras):
@@ -1715,7 +1732,7 @@ def build_document(results_dir, with_figures=True):
 
     blocks.append(("h3", "Train speed over packings (make speed-seeds, results/speed_seeds/)"))
     blocks.append(("p", speed_ensemble_paragraph(tree)))
-    blocks.append(("h3", "Push rate of the resistance test over packings (make resistance-rate-seeds)"))
+    blocks.append(("h3", "Push rate of the resistance test over packings (make resistance-rate, make resistance-rate-seeds)"))
     blocks.append(("p", rate_paragraph(tree)))
 
     blocks.append(("h2", "3. Closed loop: residual diagnosis of measured vs simulated (results/loop/)"))

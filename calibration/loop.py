@@ -7,8 +7,8 @@
 For each experiment that has a measured (or reference) curve:
 
 1. **Baseline.** The paper's baseline run (``results/specimen/seed1``,
-   ``results/resistance/seed1``, ``results/thickness/t16cm``: made by ``make
-   study``; run here if missing) is compared with the measured curve by
+   ``results/resistance/seed1-push0.02``, ``results/thickness/t16cm``: made by
+   ``make study``; run here if missing) is compared with the measured curve by
    ``analysis.residual.diagnose``: the residual's effect (offset, scale, drift,
    delay, damping, harmonic or none, chosen by BIC) and the mechanisms that
    effect points to in that experiment.
@@ -45,6 +45,14 @@ For each experiment that has a measured (or reference) curve:
 ``--measured EXPERIMENT=CSV`` replaces an experiment's measured curve (same
 columns): this is how the tests feed the loop data made by a model with a
 switch on that the loop is not told about.
+
+The resistance pushes of the loop (baseline and candidates) go at
+``SCREENING_PUSH_SPEED_M_S`` (0.02 m/s), not at the paper's 1 mm/s of the
+study's ``results/resistance/seed1``: a 1 mm/s push is ~55 min of one core and
+the loop pushes up to seven times. The loop's before and after are both at the
+screening rate; a mechanism it finds is a candidate for the 1 mm/s push, not a
+measured improvement of it (yade_scripts/resistance.py's docstring: the two rates
+are not equivalent within 2 %).
 
 Errors are the model's own: the simulated curve on the measured x grid (linear
 interpolation over the overlap), RMSE in the y unit and R^2 of the measured
@@ -173,11 +181,16 @@ SWITCHES = {
                                       (0.0, 0.7), 0.2, "-", signatures=("damping", "scale")),
 }
 
+# The resistance pushes' speed in the loop and in make calibrate-resistance (m/s): a screening rate 20x
+# the paper's, because each candidate is a push (the module docstring says what that costs the comparison).
+SCREENING_PUSH_SPEED_M_S = 0.02
+
 EXPERIMENTS = {
     "specimen": Experiment("specimen", "yade_scripts/specimen.py", "calibration/specimen/lab_curve.csv",
                            "strain", "stress_MPa", ("specimen", "seed1"), ("seed=1",), ("bond_viscosity",)),
     "resistance": Experiment("resistance", "yade_scripts/resistance.py", "calibration/resistance/insitu_curve.csv",
-                             "displacement_mm", "resistance_kN", ("resistance", "seed1"), ("seed=1",),
+                             "displacement_mm", "resistance_kN", ("resistance", "seed1-push0.02"),
+                             ("seed=1", f"push_speed_m_s={SCREENING_PUSH_SPEED_M_S}"),
                              ("shoulder_pressure_coefficient", "rail_panel_load_kN", "sleeper_uplift_stiffness_kN_mm")),
     # The paper's Table 4 ballast velocity fit (a reference, not data: calibration/track/README.md),
     # written to results/loop/track_reference.csv by the loop.

@@ -76,6 +76,9 @@ def _ok(out):
 
 
 SMOKE_BED_ARGS = ("resolution=smoke", "seed=3")  # `make smoke-bed-fixture` settles the fixture with these
+# The tests' resistance pushes go at the closed loop's screening rate (calibration/loop.py), not at the
+# script's 1 mm/s: 20x fewer steps, and the loop test's "measured" push and baseline at the loop's own rate.
+SMOKE_PUSH_ARGS = ("push_speed_m_s=0.02",)
 # The smoke bed settled by `make smoke-bed-fixture` (README there): settling it takes ~8 min of one core.
 SMOKE_BED_FIXTURE = pathlib.Path(ROOT) / "tests" / "fixtures" / "smoke_bed"
 
@@ -116,7 +119,8 @@ def _baseline_run(tmp_path_factory, smoke, name, script, *args):
 @pytest.fixture(scope="session")
 def smoke_push(tmp_path_factory, smoke):
     """``smoke`` with its baseline resistance push ``resistance/r``: the middle sleeper to 3 mm."""
-    return _baseline_run(tmp_path_factory, smoke, "r", "yade_scripts/resistance.py", "max_displacement_mm=3")
+    return _baseline_run(tmp_path_factory, smoke, "r", "yade_scripts/resistance.py", *SMOKE_PUSH_ARGS,
+                         "max_displacement_mm=3")
 
 
 @pytest.fixture(scope="session")

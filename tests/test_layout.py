@@ -70,3 +70,22 @@ def test_every_command_line_prints_its_help():
         out = subprocess.run([sys.executable, "-m", "analysis", name, "--help"], capture_output=True, text=True,
                              cwd=ROOT)
         assert out.returncode == 0, f"analysis {name} --help: {out.stderr[-300:]}"
+
+
+def test_the_studys_resistance_pushes_at_the_papers_rate_and_only_the_loop_screens_faster():
+    """Issue 3: 1 mm/s, or a faster push shown to give the same curve within 2 % (none was: the script's
+    docstring). The study's resistance table must not override the rate; the loop's faster pushes are
+    named as screening runs, apart from the study's."""
+    import re
+
+    from calibration import loop
+
+    text = open(os.path.join(ROOT, "yade_scripts", "resistance.py")).read()
+    default = float(re.search(r"^\s+push_speed_m_s=([0-9.eE+-]+),", text, flags=re.M).group(1))
+    assert default == 0.001, f"resistance.py pushes at {default} m/s by default, the paper at 0.001"
+    header = next(line.split() for line in open(os.path.join(ROOT, "yade_scripts", "resistance.table"))
+                  if line.strip() and not line.startswith("#"))
+    assert "push_speed_m_s" not in header
+    exp = loop.EXPERIMENTS["resistance"]
+    assert f"push_speed_m_s={loop.SCREENING_PUSH_SPEED_M_S}" in exp.args
+    assert exp.baseline == ("resistance", f"seed1-push{loop.SCREENING_PUSH_SPEED_M_S:g}")

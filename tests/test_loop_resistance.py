@@ -14,7 +14,7 @@ import pytest
 
 from analysis.io import write_csv
 from calibration import loop
-from conftest import ROOT, SMOKE_BED_ARGS, _ok, requires_yade, run_yade
+from conftest import ROOT, SMOKE_BED_ARGS, SMOKE_PUSH_ARGS, _ok, requires_yade, run_yade
 
 pytestmark = requires_yade
 PUSH_MM = 2.0
@@ -29,13 +29,15 @@ def test_loop_names_the_end_face_friction_hidden_in_the_resistance(smoke_push, t
     bed_args = [a for a in SMOKE_BED_ARGS if not a.startswith("resolution=")]
     # to 2 mm (the end faces mobilise over y_m = 1 mm): the loop's five pushes cost two thirds of 3 mm ones
     common = [f"cache_dir={smoke_push['root'] / 'cache'}", *bed_args, f"max_displacement_mm={PUSH_MM}"]
+    # at the loop's screening rate, as its baseline and candidates (the loop adds it to its runs itself)
+    assert SMOKE_PUSH_ARGS == (f"push_speed_m_s={loop.SCREENING_PUSH_SPEED_M_S}",)
     made = run_yade("yade_scripts/resistance.py", "resolution=smoke", f"results_dir={tmp_path / 'lab'}",
-                    "run_name=hidden", "shoulder_pressure_coefficient=2.5", *common, timeout=900)
+                    "run_name=hidden", "shoulder_pressure_coefficient=2.5", *SMOKE_PUSH_ARGS, *common, timeout=900)
     _ok(made)
     measured = tmp_path / "lab" / "resistance" / "hidden" / "series.csv"
     # the fixture's run r has exactly the loop's baseline parameters: it stands as the loop's baseline, cut
     # where the loop's pushes stop (the push is deterministic: its first 2 mm are those of a 2 mm push)
-    base_dir = tmp_path / "results" / "resistance" / "seed1"
+    base_dir = tmp_path / "results" / "resistance" / loop.EXPERIMENTS["resistance"].baseline[1]
     shutil.copytree(smoke_push["root"] / "resistance" / "r", base_dir)
     full = pd.read_csv(base_dir / "series.csv")
     stop = int(np.argmax(full["displacement_mm"].to_numpy() >= PUSH_MM))

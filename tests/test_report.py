@@ -399,5 +399,17 @@ def test_the_push_rate_test_over_packings_is_reported_with_its_verdict(built, tm
     assert "2 packings" in text and "+5.0 / -1.0 %" in text
     assert "mean +2.0 %, 95 % interval -36 … +40 %, p = 0.64" in text
     assert "not shown equivalent within ±2 %" in text
+    assert "make study pushes at the paper's 1 mm/s" in text
     md_empty, _ = build_empty(tmp_path)
     assert "push-rate test over packings: missing (make resistance-rate-seeds" in md_empty
+    assert "Seed 1 at 0.02 m/s against 1 mm/s: missing (make resistance-rate)" in md_empty
+
+
+def test_without_the_packings_test_the_seed_1_rate_pair_is_reported(results_tree, tmp_path):
+    (results_tree / "resistance" / "rate_seeds.json").unlink()
+    (results_tree / "resistance" / "rate_check.json").write_text(json.dumps(
+        {"level_difference": 0.125, "relative_difference": 0.16, "mean_fast_kN": 4.5, "mean_slow_kN": 4.0}))
+    md, _ = build(results_tree, tmp_path / "report")
+    text = section(md, "Push rate of the resistance test over packings")
+    assert "level 4.50 against 4.00 kN (+12.5 %; 16 % point by point)" in text
+    assert "push-rate test over packings: missing" in text

@@ -38,27 +38,27 @@ step during the push (``dt_safety`` is the fresh bed's settling margin and keys
 the settled beds); yade_scripts/track.py's docstring gives the measured
 stability limit, ~2 x the estimate, of which the default 1.2 is 0.55-0.67.
 
-The paper pushes at 1 mm/s. That is ~6 s of simulated time (~1 h at default
-resolution); ``push_speed_m_s`` defaults to a 20x faster push (Cundall damping
-0.3, the absorbing bands off). ``make resistance-rate`` compares it with the
-paper's rate. Measured at default resolution, seed 1, over 0.5-6 mm after a
-0.5 mm running mean:
-- 0.02, 0.01 and 0.005 m/s agree in level within 2 % (2.77, 2.85 and 2.82 kN);
-  point by point they differ by 4-6 %, as the stick-slip events fall elsewhere.
-- At 1 mm/s the curve stays close up to 2 mm (the 0.02 m/s level 7 % lower,
-  the 0.005 m/s one 3 % lower). Then the free sleeper climbs the ballast it
-  dilates (rise 1.2 mm, then 3.9 mm, against 0.3 mm) and Q reaches 5.2 kN: 41 %
-  above the 0.02 m/s curve over 0.5-6 mm.
-At 1.2 of the critical step (2026-12-18) the levels over 0.5-6 mm were 3.3 %
-apart (6.97 kN at 1 mm/s, 6.75 at 0.02 m/s; 16 % point by point), both
-sleepers rising ~1 mm by 2 mm. With one seed, a rate effect cannot be told from
-another path of the same chaotic push: three 0.02 m/s pushes of seed 1 that
-differ only in the step (1.15 / 1.20 / 1.25 of the critical) are up to 6.4 %
-apart in level. Over three packings (make resistance-rate-seeds, 2026-12-18)
-the 0.02 m/s level is -3 / +18 / +33 % from the 1 mm/s one: mean +16 %, 95 %
-interval -29 ... +61 %. The 2 % equivalence to the paper's rate is therefore
-not shown; the push's inertial number (summary.json: 0.015 at 0.02 m/s,
-7.4e-4 at 1 mm/s) says the default push is faster than quasi-static.
+The push is the paper's, 1 mm/s (Section 2.2): ~6 s of simulated time, ~300,000
+steps, ~55 min on one core at default resolution. A faster push was tried and not
+shown to give the same curve within 2 % (make resistance-rate, make
+resistance-rate-seeds; default resolution, Cundall damping 0.3, the absorbing
+bands off), so the study does not use one:
+- 2026-12-17, seed 1, over 0.5-6 mm after a 0.5 mm running mean (step 0.7 of the
+  critical): 0.02, 0.01 and 0.005 m/s agreed in level within 2 % (2.77, 2.85 and
+  2.82 kN), while at 1 mm/s the free sleeper climbed the ballast it dilates and Q
+  reached 5.2 kN, 41 % above the 0.02 m/s curve.
+- 2026-12-18, step 1.2 of the critical: seed 1's levels were 3.3 % apart (6.97 kN at
+  1 mm/s, 6.75 at 0.02 m/s; 16 % point by point). One seed cannot tell a rate
+  effect from another path of the same chaotic push: three 0.02 m/s pushes of seed
+  1 that differ only in the step (1.15 / 1.20 / 1.25 of the critical) are up to
+  6.4 % apart in level. Over three packings the 0.02 m/s level is -3 / +18 / +33 %
+  from the 1 mm/s one: mean +16 %, 95 % interval -29 ... +61 %.
+- The push's inertial number (summary.json ``inertial_number_push``) is 7.4e-4 at
+  1 mm/s, below the 1e-3 of quasi-static flow, and 0.015 at 0.02 m/s.
+The closed loop (calibration/loop.py) and make calibrate-resistance screen their
+many candidate pushes at 0.02 m/s against a 0.02 m/s baseline of their own
+(``seed1-push0.02``), and the tests push at 0.02 m/s: a stated screening rate,
+never the study's resistance.
 
 Run:   yade -n -x yade_scripts/resistance.py [name=value ...]
 Writes results/resistance/<run>/{series.csv, params.json, summary.json, resistance.png[, vtk/]}.
@@ -76,7 +76,7 @@ readParamsFromTable(
     resolution="default",  # smoke | default | paper (see lib/bed.py)
     seed=1,  # ballast shapes, sizes and placement
     asphalt_thickness_m=0.16,  # asphalt graded gravel layer
-    push_speed_m_s=0.02,  # sleeper speed along the track (the paper: 0.001; see the docstring)
+    push_speed_m_s=0.001,  # sleeper speed along the track: the paper's 1 mm/s (the docstring says why not faster)
     max_displacement_mm=6.0,  # push until this sleeper displacement
     sample_displacement_mm=0.05,  # displacement between samples in series.csv
     settle_unbalanced=0.01,  # settling ends below this unbalanced-force ratio ...

@@ -8,7 +8,9 @@ sleeper's, ``sleeper_friction``) and leaves the ball-ball value blank. That
 blank is the one ballast meso-parameter that changes the resistance without
 changing the settled bed: it is set on the cached bed by every run
 (``lib/bed.set_ballast_friction``), so each calibration run costs one push
-(~4.5 min at default resolution), not a new bed (~8 min more). The ballast
+(~4.5 min at default resolution, pushed at the loop's screening 0.02 m/s:
+``calibration.loop.SCREENING_PUSH_SPEED_M_S``; a 1 mm/s push is ~55 min), not
+a new bed (~8 min more). The ballast
 modulus, density and gradation shape the settled bed and keep their documented
 values (calibration/bed/README.md).
 
@@ -67,6 +69,7 @@ def calibrate_friction(model, base_csv, current, max_runs=2, jobs=2):
     at_bound = bool(np.isclose(best["ballast_friction"], BOUNDS[0]) or np.isclose(best["ballast_friction"], BOUNDS[1]))
     return {"date_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
             "parameter": "ballast_friction", "bounds": list(BOUNDS), "resolution": model.resolution, "seed": 1,
+            "push_speed_m_s": loop.SCREENING_PUSH_SPEED_M_S,
             "value": best["ballast_friction"], "at_bound": at_bound, "before": runs[0], "after": best, "runs": runs,
             "failed_runs": result["failed_runs"]}
 
