@@ -132,6 +132,7 @@ resistance: deps shipped-beds
 RATE_FAST ?= 0.02
 resistance-rate: deps shipped-beds
 	@test -f $(RESULTS)/resistance/seed1/series.csv || $(MAKE) --no-print-directory resistance
+	@mkdir -p $(RESULTS)/resistance
 	@test -f $(RESULTS)/resistance/seed1-push$(RATE_FAST)/series.csv || \
 	    $(YADE) yade_scripts/resistance.py resolution=default seed=1 push_speed_m_s=$(RATE_FAST) \
 	    run_name=seed1-push$(RATE_FAST) results_dir=$(RESULTS)

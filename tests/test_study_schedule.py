@@ -31,12 +31,16 @@ FAKE_PY = textwrap.dedent("""\
         step = "loop." + ".".join(args[args.index("--experiments") + 1:]) if "--experiments" in args else "loop"
     elif args[:2] == ["-m", "analysis.report"]:
         step = "report"
+    elif args[:3] == ["-m", "analysis", "resistance-rate"]:
+        step = "resistance-rate"  # the comparison of the two seed-1 pushes: no model, no slot
+    elif args[:1] == ["yade_scripts/resistance.py"]:
+        step = "resistance-rate.push"  # make resistance-rate's own push, when the loop left none (here: always)
     else:
         sys.exit(0)  # the summaries of the sweeps: nothing to summarise here
     record = {{"step": step, "jobs": int(args[args.index("--jobs") + 1]) if "--jobs" in args else None,
                "pool": os.environ.get("STUDY_SLOTS"), "priority": os.environ.get("STUDY_SLOT_PRIORITY"),
                "start": time.time()}}
-    if step != "report":
+    if step not in ("report", "resistance-rate"):
         slots.hold(step)
         record["held"] = time.time()
         time.sleep(1.0)
@@ -46,7 +50,7 @@ FAKE_PY = textwrap.dedent("""\
     sys.exit(1 if step == os.environ.get("FAKE_PY_FAIL") else 0)
     """)
 
-ALL = "specimen beds resistance thickness speed loop report"
+ALL = "specimen beds resistance thickness speed loop resistance-rate report"
 
 
 def study(tmp_path, targets, jobs=2, fail=""):
@@ -57,14 +61,16 @@ def study(tmp_path, targets, jobs=2, fail=""):
     # a short grace (lib/slots.py GRACE_S): the fake runs' successors come at once; tests/test_slots.py checks it
     env = dict(os.environ, FAKE_PY_LOG=str(log), FAKE_PY_FAIL=fail, STUDY_SLOT_GRACE_S="0.3")
     env.pop("STUDY_SLOTS", None)
-    out = subprocess.run(["make", "--no-print-directory", "-C", ROOT, "study", f"PY={fake}", f"JOBS={jobs}",
+    out = subprocess.run(["make", "--no-print-directory", "-C", ROOT, "study", f"PY={fake}", f"YADE={fake}", f"JOBS={jobs}",
                           f"RESULTS={tmp_path / 'results'}", f"STUDY_TARGETS={targets}", "FRESH_BEDS=1"],
                          capture_output=True, text=True, env=env, timeout=180)
     steps = {}
     if log.exists():
         for line in log.read_text().splitlines():
             record = json.loads(line)
-            steps[record["step"]] = record
+            # the first of a name: make resistance-rate runs make resistance again when it finds no series
+            # (the stand-in writes none; in the study it finds the resistance step's)
+            steps.setdefault(record["step"], record)
     return out, steps
 
 
@@ -77,16 +83,21 @@ def test_the_steps_run_side_by_side_each_after_what_it_needs_on_one_pool(tmp_pat
     out, steps = study(tmp_path, ALL)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     names = {"specimen", "bed", "resistance", "thickness", "speed", "loop.specimen", "loop.resistance", "loop.track",
-             "report"}
+             "resistance-rate.push", "resistance-rate", "report"}
     assert set(steps) == names
     for name in ("resistance", "thickness", "speed", "loop.resistance", "loop.track"):
         assert steps[name]["start"] >= steps["bed"]["end"], f"{name} waits for the beds"
-    for loop, base in (("loop.specimen", "specimen"), ("loop.resistance", "resistance"), ("loop.track", "thickness")):
+    for loop, base in (("loop.specimen", "specimen"), ("loop.track", "thickness")):
         assert steps[loop]["start"] >= steps[base]["end"], f"{loop} starts from the {base} run"
+    # the resistance loop starts from its own 0.02 m/s push, not from the study's 1 mm/s one
+    assert steps["loop.resistance"]["start"] < steps["resistance"]["end"]
+    # the rate check compares the two: after both
+    assert steps["resistance-rate.push"]["start"] >= max(steps["resistance"]["end"], steps["loop.resistance"]["end"])
+    assert steps["resistance-rate"]["start"] >= steps["resistance-rate.push"]["end"]
     assert steps["report"]["start"] >= max(s["end"] for n, s in steps.items() if n != "report")
     assert steps["specimen"]["start"] < steps["bed"]["end"], "the specimen needs no bed: it runs beside them"
     pool = str(tmp_path / "results" / ".slots") + ":2"
-    held = [(s["held"], s["end"]) for n, s in steps.items() if n != "report"]
+    held = [(s["held"], s["end"]) for n, s in steps.items() if "held" in s]
     assert all(steps[n]["pool"] == pool for n in names - {"report"}), "every step is given the one pool"
     assert most_at_once(held) == 2, "two slots, both used"
     # under the pool a step starts its runs at once (they queue for the slots)
