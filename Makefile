@@ -65,9 +65,10 @@ test: deps
 # 8/16/24 cm beds, or settles them with FRESH_BEDS=1 or when they are stale); the loop of each experiment
 # (its own process) after the run it starts from (the resistance loop's is its own 0.02 m/s push, so it
 # does not wait for the 1 mm/s one); the rate check (the two seed-1 pushes compared) after both; report
-# last. A free slot goes to the waiting run with the longest chain of runs still ahead of it (STUDY_PRIORITY_<step>, lower first): the resistance and its
-# two-stage loop, the 16 cm track row and its loop, the specimen seeds, the speed rows, and last the
-# specimen's loop, whose short runs fill the end. Each step's lines are prefixed with its name. The wall time
+# last. A free slot goes to the waiting run with the longest chain of runs still ahead of it
+# (STUDY_PRIORITY_<step>, lower first): the 1 mm/s resistance push (~55 min, the study's critical path)
+# and the resistance loop, the 16 cm track row and its loop, the specimen seeds, the speed rows, and last
+# the specimen's loop, whose short runs fill the end. Each step's lines are prefixed with its name. The wall time
 # and where the beds came from go to results/study_wall_time.json (make bench reports it).
 STUDY_TARGETS := specimen beds resistance thickness speed loop resistance-rate report
 # runs a step's sweep or loop starts at once (they queue for the pool's slots): the largest table's rows
@@ -127,7 +128,7 @@ resistance: deps shipped-beds
 	    --out $(RESULTS)/resistance/summary.json
 
 # Would a faster push do? make resistance's 1 mm/s run against the same bed pushed at RATE_FAST (m/s; the
-# loop's screening push seed1-push0.02, made if missing, by make study's loop among others), compared after
+# loop's screening push seed1-push0.02: in make study the loop has made it; made here if missing), compared after
 # a 0.5 mm running mean (stick-slip): results/resistance/rate_check.json.
 RATE_FAST ?= 0.02
 resistance-rate: deps shipped-beds
