@@ -20,7 +20,7 @@ help:
 	@echo "make study ENGINE=slurm  the same on a SLURM cluster (docs/cluster.md)"
 	@echo "make test                the test suite (smoke resolution)"
 	@echo "make specimen            uniaxial compression of the asphalt specimen (default resolution)"
-	@echo "make resistance          longitudinal ballast resistance of a sleeper, pushed at the paper's 1 mm/s (default resolution; ~55 min)"
+	@echo "make resistance          longitudinal ballast resistance of a sleeper, pushed at the paper's 1 mm/s (default resolution; 45-60 min)"
 	@echo "make resistance-rate     a faster push (RATE_FAST, 0.02 m/s) against the 1 mm/s one: same curve within 2 %?"
 	@echo "make resistance-rate-seeds  the same over three packings: the rate effect with its 95 % interval (~1 h 10 min on 2 cores)"
 	@echo "make thickness           Eq. 2 sleeper load on 8/16/24 cm asphalt beds (Table 4, Figures 12-14)"
@@ -66,7 +66,7 @@ test: deps
 # (its own process) after the run it starts from (the resistance loop's is its own 0.02 m/s push, so it
 # does not wait for the 1 mm/s one); the rate check (the two seed-1 pushes compared) after both; report
 # last. A free slot goes to the waiting run with the longest chain of runs still ahead of it
-# (STUDY_PRIORITY_<step>, lower first): the 1 mm/s resistance push (~55 min, the study's critical path)
+# (STUDY_PRIORITY_<step>, lower first): the 1 mm/s resistance push (45-60 min, the study's critical path)
 # and the resistance loop, the 16 cm track row and its loop, the specimen seeds, the speed rows, and last
 # the specimen's loop, whose short runs fill the end. Each step's lines are prefixed with its name. The wall time
 # and where the beds came from go to results/study_wall_time.json (make bench reports it).

@@ -48,7 +48,7 @@ switch on that the loop is not told about.
 
 The resistance pushes of the loop (baseline and candidates) go at
 ``SCREENING_PUSH_SPEED_M_S`` (0.02 m/s), not at the paper's 1 mm/s of the
-study's ``results/resistance/seed1``: a 1 mm/s push is ~55 min of one core and
+study's ``results/resistance/seed1``: a 1 mm/s push is 45-60 min of one core and
 the loop pushes up to seven times. The loop's before and after are both at the
 screening rate; a mechanism it finds is a candidate for the 1 mm/s push, not a
 measured improvement of it (yade_scripts/resistance.py's docstring: the two rates

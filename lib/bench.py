@@ -17,7 +17,7 @@ a time, single-threaded, so figures are comparable; ``--parts`` picks some):
   jobs so that a drift in the machine's speed cancels, with the bound that
   single-thread rows on 2 slots can reach;
 - the wall time of the last `make study` (results/study_wall_time.json; goal
-  <= 65 minutes on 2 cores: its 1 mm/s resistance push alone is ~55 min of one core).
+  <= 65 minutes on 2 cores: its 1 mm/s resistance push alone is 45-60 min of one core).
 """
 import argparse
 import json

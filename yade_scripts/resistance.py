@@ -39,7 +39,7 @@ the settled beds); yade_scripts/track.py's docstring gives the measured
 stability limit, ~2 x the estimate, of which the default 1.2 is 0.55-0.67.
 
 The push is the paper's, 1 mm/s (Section 2.2): ~6 s of simulated time, ~300,000
-steps, ~55 min on one core at default resolution. A faster push was tried and not
+steps, 45-60 min on one core at default resolution. A faster push was tried and not
 shown to give the same curve within 2 % (make resistance-rate, make
 resistance-rate-seeds; default resolution, Cundall damping 0.3, the absorbing
 bands off), so the study does not use one:

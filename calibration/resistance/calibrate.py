@@ -9,7 +9,7 @@ blank is the one ballast meso-parameter that changes the resistance without
 changing the settled bed: it is set on the cached bed by every run
 (``lib/bed.set_ballast_friction``), so each calibration run costs one push
 (~4.5 min at default resolution, pushed at the loop's screening 0.02 m/s:
-``calibration.loop.SCREENING_PUSH_SPEED_M_S``; a 1 mm/s push is ~55 min), not
+``calibration.loop.SCREENING_PUSH_SPEED_M_S``; a 1 mm/s push is 45-60 min), not
 a new bed (~8 min more). The ballast
 modulus, density and gradation shape the settled bed and keep their documented
 values (calibration/bed/README.md).
