@@ -19,7 +19,8 @@ def test_ballast_friction_is_set_on_the_cached_bed_and_raises_the_resistance(smo
     calibrated = json.loads(open(os.path.join(ROOT, "calibration", "bed", "parameters.json")).read())["ballast_friction"]
     low = 0.4
     assert calibrated - low >= 0.2, f"the calibrated friction {calibrated} is too close to the test's {low}"
-    _ok(run_yade("yade_scripts/resistance.py", *smoke_push["common"], *SMOKE_PUSH_ARGS, f"results_dir={smoke_push['root']}",
+    _ok(run_yade("yade_scripts/resistance.py", *smoke_push["common"], *SMOKE_PUSH_ARGS,
+                 f"results_dir={smoke_push['root']}",
                  "run_name=rlo", "max_displacement_mm=3", f"calibration_overrides={{'ballast_friction': {low}}}",
                  timeout=900))
     summaries, mean_q = {}, {}
@@ -33,7 +34,8 @@ def test_ballast_friction_is_set_on_the_cached_bed_and_raises_the_resistance(smo
 
 
 def test_rails_restraining_the_uplift_hold_the_sleeper_down(smoke_push):
-    _ok(run_yade("yade_scripts/resistance.py", *smoke_push["common"], *SMOKE_PUSH_ARGS, f"results_dir={smoke_push['root']}",
+    _ok(run_yade("yade_scripts/resistance.py", *smoke_push["common"], *SMOKE_PUSH_ARGS,
+                 f"results_dir={smoke_push['root']}",
                  "max_displacement_mm=3", "run_name=ru", "sleeper_uplift_stiffness_kN_mm=300",
                  timeout=900))
     free = pd.read_csv(smoke_push["root"] / "resistance" / "r" / "series.csv")
@@ -64,7 +66,8 @@ def _read_force_chains(path):
 
 
 def test_vtk_output_holds_particles_and_force_chains(smoke, tmp_path):
-    _ok(run_yade("yade_scripts/resistance.py", *smoke["common"], *SMOKE_PUSH_ARGS, f"results_dir={tmp_path}", "run_name=v", "vtk=True",
+    _ok(run_yade("yade_scripts/resistance.py", *smoke["common"], *SMOKE_PUSH_ARGS, f"results_dir={tmp_path}",
+                 "run_name=v", "vtk=True",
                  "max_displacement_mm=0.6", timeout=600))
     folder = tmp_path / "resistance" / "v" / "vtk"
     names = sorted(os.listdir(folder))

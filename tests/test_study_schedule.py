@@ -61,8 +61,8 @@ def study(tmp_path, targets, jobs=2, fail=""):
     # a short grace (lib/slots.py GRACE_S): the fake runs' successors come at once; tests/test_slots.py checks it
     env = dict(os.environ, FAKE_PY_LOG=str(log), FAKE_PY_FAIL=fail, STUDY_SLOT_GRACE_S="0.3")
     env.pop("STUDY_SLOTS", None)
-    out = subprocess.run(["make", "--no-print-directory", "-C", ROOT, "study", f"PY={fake}", f"YADE={fake}", f"JOBS={jobs}",
-                          f"RESULTS={tmp_path / 'results'}", f"STUDY_TARGETS={targets}", "FRESH_BEDS=1"],
+    out = subprocess.run(["make", "--no-print-directory", "-C", ROOT, "study", f"PY={fake}", f"YADE={fake}",
+                          f"JOBS={jobs}", f"RESULTS={tmp_path / 'results'}", f"STUDY_TARGETS={targets}", "FRESH_BEDS=1"],
                          capture_output=True, text=True, env=env, timeout=180)
     steps = {}
     if log.exists():
