@@ -1207,6 +1207,24 @@ def loop_table(tree):
     return headers, out
 
 
+def loop_rate_sentence(tree):
+    """If the resistance loop pushed at another rate than the study's resistance run: which, and what its
+    before/after are then (str), else None. Reads results/loop/resistance.json's baseline and the two runs'
+    summary.json."""
+    record = tree.json("loop", "resistance.json")
+    baseline = _dig(record, "baseline")
+    if not isinstance(baseline, str):
+        return None
+    loop_speed = finite(_dig(tree.json(*os.path.dirname(baseline).split("/"), "summary.json"), "push_speed_m_s"))
+    study_speed = finite(_dig(tree.json("resistance", "seed1", "summary.json"), "push_speed_m_s"))
+    if loop_speed is None or study_speed is None or loop_speed == study_speed:
+        return None
+    return (f"The resistance loop's baseline ({os.path.dirname(baseline)}) and candidates push at "
+            f"{1000 * loop_speed:g} mm/s, a screening rate; the study's resistance (resistance/seed1) at "
+            f"{1000 * study_speed:g} mm/s. Its rmse before and after are at the screening rate: a mechanism it "
+            f"finds is a candidate for the study's push, not a measured improvement of it (section 2: push rate).")
+
+
 # =============================================================================
 # Sec. 4 of the report: paper figures that look physically doubtful
 # =============================================================================
@@ -1746,6 +1764,9 @@ def build_document(results_dir, with_figures=True):
                             "again. The other rows are analysis residual outputs: there \"rmse after\" is what the "
                             "fitted effect itself would leave, a statistical correction, not a model result."))
         blocks.append(("table", loop[0], loop[1]))
+        rate_note = loop_rate_sentence(tree)
+        if rate_note:
+            blocks.append(("p", rate_note))
 
     blocks.append(("h2", "4. Paper figures that look physically doubtful"))
     for text in doubtful_paragraphs(tree, ours, extras):

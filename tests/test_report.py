@@ -413,3 +413,22 @@ def test_without_the_packings_test_the_seed_1_rate_pair_is_reported(results_tree
     text = section(md, "Push rate of the resistance test over packings")
     assert "level 4.50 against 4.00 kN (+12.5 %; 16 % point by point)" in text
     assert "push-rate test over packings: missing" in text
+
+
+def test_a_loop_pushing_at_another_rate_than_the_study_says_so(results_tree, tmp_path):
+    loop_record = {"experiment": "resistance", "effect": "offset", "baseline": "resistance/seed1-push0.02/series.csv"}
+    (results_tree / "loop" / "resistance.json").write_text(json.dumps(loop_record))
+    screening = results_tree / "resistance" / "seed1-push0.02"
+    screening.mkdir()
+    (screening / "summary.json").write_text(json.dumps({"push_speed_m_s": 0.02}))
+    study_run = results_tree / "resistance" / "seed1" / "summary.json"
+    summary = json.loads(study_run.read_text())
+    study_run.write_text(json.dumps(dict(summary, push_speed_m_s=0.001)))
+    md, _ = build(results_tree, tmp_path / "report")
+    text = md.split("## 3.")[1].split("## 4.")[0]
+    assert "baseline (resistance/seed1-push0.02) and candidates push at 20 mm/s, a screening rate" in text
+    assert "the study's resistance (resistance/seed1) at 1 mm/s" in text
+    # the same rate: nothing to say
+    (screening / "summary.json").write_text(json.dumps({"push_speed_m_s": 0.001}))
+    md, _ = build(results_tree, tmp_path / "report2")
+    assert "screening rate" not in md.split("## 3.")[1].split("## 4.")[0]
