@@ -1271,8 +1271,7 @@ def speed_ensemble_paragraph(tree):
 def rate_paragraph(tree):
     """Whether a faster push gives the paper's 1 mm/s curve within 2 % (str): over packings if run (each
     packing's level difference, the mean with its interval, the verdict), else make study's seed-1 pair."""
-    study_rate = ("make study pushes at the paper's 1 mm/s (§2.2; results/resistance/summary.json: "
-                  "push_speed_m_s); the closed loop screens its candidates at 0.02 m/s.")
+    study_rate = _study_rate_sentence(tree)
     rate = tree.json("resistance", "rate_seeds.json")
     try:
         diffs = [100 * float(pair["level_difference"]) for pair in rate["pairs"]]
@@ -1290,6 +1289,19 @@ def rate_paragraph(tree):
     return (f"{len(diffs)} packings, each pushed at both rates. Level of the faster push over 0.5-6 mm against the "
             f"slower: {' / '.join(f'{d:+.1f}' for d in diffs)} %; mean {mean:+.1f} %, {confidence:g} % interval "
             f"{low:+.0f} … {high:+.0f} %{p_text}: {verdict}. {study_rate}")
+
+
+def _study_rate_sentence(tree):
+    """At what rate the study's resistance run pushed, read from its summary.json, against the paper's (str)."""
+    speed = finite(_dig(tree.json("resistance", "seed1", "summary.json"), "push_speed_m_s"))
+    if speed is None:
+        return f"The study's push rate: {MISSING} (results/resistance/seed1/summary.json: push_speed_m_s)."
+    where = "results/resistance/seed1/summary.json: push_speed_m_s"
+    paper_mm_s = paper_value("setup.push_speed")
+    if math.isclose(1000 * speed, paper_mm_s):
+        return (f"make study pushes at the paper's {paper_mm_s:g} mm/s (§2.2; {where}); the closed loop screens its "
+                f"candidates faster.")
+    return f"make study's resistance pushed at {1000 * speed:g} mm/s, not the paper's {paper_mm_s:g} mm/s (§2.2; {where})."
 
 
 def _rate_pair_sentence(tree):

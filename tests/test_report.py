@@ -432,3 +432,12 @@ def test_a_loop_pushing_at_another_rate_than_the_study_says_so(results_tree, tmp
     (screening / "summary.json").write_text(json.dumps({"push_speed_m_s": 0.001}))
     md, _ = build(results_tree, tmp_path / "report2")
     assert "screening rate" not in md.split("## 3.")[1].split("## 4.")[0]
+
+
+def test_the_push_rate_paragraph_reads_the_studys_rate_from_its_run(results_tree, tmp_path):
+    study_run = results_tree / "resistance" / "seed1" / "summary.json"
+    study_run.write_text(json.dumps(dict(json.loads(study_run.read_text()), push_speed_m_s=0.02)))
+    md, _ = build(results_tree, tmp_path / "report")
+    text = section(md, "Push rate of the resistance test over packings")
+    assert "make study's resistance pushed at 20 mm/s, not the paper's 1 mm/s" in text
+    assert "make study pushes at the paper's" not in text
