@@ -189,7 +189,7 @@ EXPERIMENTS = {
     "specimen": Experiment("specimen", "yade_scripts/specimen.py", "calibration/specimen/lab_curve.csv",
                            "strain", "stress_MPa", ("specimen", "seed1"), ("seed=1",), ("bond_viscosity",)),
     "resistance": Experiment("resistance", "yade_scripts/resistance.py", "calibration/resistance/insitu_curve.csv",
-                             "displacement_mm", "resistance_kN", ("resistance", "seed1-push0.02"),
+                             "displacement_mm", "resistance_kN", ("resistance", f"seed1-push{SCREENING_PUSH_SPEED_M_S:g}"),
                              ("seed=1", f"push_speed_m_s={SCREENING_PUSH_SPEED_M_S}"),
                              ("shoulder_pressure_coefficient", "rail_panel_load_kN", "sleeper_uplift_stiffness_kN_mm")),
     # The paper's Table 4 ballast velocity fit (a reference, not data: calibration/track/README.md),
