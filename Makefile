@@ -13,7 +13,7 @@ ENGINE ?= local
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-pytest-xdist
 RESULTS := results
 
-.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
+.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench residual-survey lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -35,6 +35,7 @@ help:
 	@echo "make bed-check           the bed's own check (sleepers level and seated, crib, ballast at rest) on the shipped beds"
 	@echo "make calibrate-specimen  recalibrate the specimen bond parameters against the lab curve"
 	@echo "make calibrate-resistance  recalibrate the ballast contact friction against the in-situ resistance curve"
+	@echo "make residual-survey     how often analysis residual answers right on synthetic records (SURVEY_DRAWS per cell, default 200; results/residual_survey.json)"
 	@echo "make bench               speed figures (printed, and written to results/bench.json; BENCH_PARTS=thickness_sweep runs one part)"
 	@echo "make lab-curve           rebuild the reference curves from the paper's published fits"
 	@echo "make loads               regenerate the synthesized 80/120/160 km/h load files"
@@ -300,6 +301,12 @@ loads:
 # BENCH_PARTS picks some of lib.bench's parts (e.g. make bench BENCH_PARTS=thickness_sweep); unset, all of them
 bench: deps shipped-beds
 	$(PY) -m lib.bench --results $(RESULTS) $(if $(BENCH_PARTS),--parts $(BENCH_PARTS))
+
+# The residual analysis on records of known content: noise alone, one or two catalogue effects, an effect
+# outside the catalogue, each under white, AR(1), heteroscedastic and outlier-ridden noise (docs/loop.md)
+SURVEY_DRAWS ?= 200
+residual-survey: deps
+	$(PY) -m analysis residual-survey --draws $(SURVEY_DRAWS) --jobs $(JOBS) --out $(RESULTS)/residual_survey.json
 
 clean:
 	rm -rf $(RESULTS) report

@@ -18,6 +18,7 @@ COMMAND_MODULES = (
     "analysis.resistance",
     "analysis.track",
     "analysis.residual",
+    "analysis.residual_survey",
     "analysis.summary",
     "analysis.sweeps",
     "analysis.biaxial",

@@ -47,7 +47,7 @@ def checked_pair(x, y, x_name, y_name, min_points, what="", unit="points"):
     return x, y
 
 
-def read_columns(path, columns, min_rows=1):
+def read_columns(path, columns, min_rows=1, keep_non_finite=False):
     """Read named numeric columns of a CSV file.
 
     Parameters
@@ -58,11 +58,14 @@ def read_columns(path, columns, min_rows=1):
         Column names to return, in order.
     min_rows : int
         Fewest finite rows accepted.
+    keep_non_finite : bool
+        Keep rows with an empty, non-numeric or non-finite cell (as NaN) for the caller to count
+        and drop; by default they are dropped here.
 
     Returns
     -------
     list of numpy.ndarray
-        One float array per requested column, rows with any non-finite value dropped.
+        One float array per requested column, rows with any non-finite value dropped (unless kept).
     """
     if not os.path.exists(path):
         raise AnalysisInputError(f"{path}: no such file")
@@ -81,9 +84,11 @@ def read_columns(path, columns, min_rows=1):
             f"columns are {', '.join(map(str, frame.columns))}"
         )
     data = frame[list(columns)].apply(pd.to_numeric, errors="coerce").to_numpy(float)
-    data = data[np.all(np.isfinite(data), axis=1)]
-    if len(data) < min_rows:
-        raise AnalysisInputError(f"{path}: {len(data)} finite rows in {list(columns)}, need {min_rows}")
+    finite = np.all(np.isfinite(data), axis=1)
+    if int(finite.sum()) < min_rows:
+        raise AnalysisInputError(f"{path}: {int(finite.sum())} finite rows in {list(columns)}, need {min_rows}")
+    if not keep_non_finite:
+        data = data[finite]
     return [data[:, i] for i in range(data.shape[1])]
 
 

@@ -1,36 +1,53 @@
 """Residual diagnosis: what does the measured curve say the simulation lacks?
 
-``analysis residual`` closes the loop between a DEM run and a measurement. The
-simulated curve ``s`` is interpolated onto the measured abscissae ``x`` over the
-overlap of the two grids (monotone PCHIP, :class:`scipy.interpolate.PchipInterpolator`),
-the residual ``r = m - s`` is diagnosed (bias, linear trend, correlation of ``r``
-with ``x``, ``s`` and ``ds/dx``, lag-1 serial correlation and Durbin-Watson,
-dominant Lomb-Scargle peak), every effect of a catalogue is fitted by least
-squares, and one effect is chosen by the Bayesian information criterion
+``analysis residual`` closes the loop between a DEM run and a measurement. Both
+records are cleaned (rows with NaN/inf dropped and counted, sorted, repeated x
+averaged), the simulated curve ``s`` is interpolated onto the measured abscissae
+``x`` over the overlap of the two grids (monotone PCHIP,
+:class:`scipy.interpolate.PchipInterpolator`; the overlap must hold
+``MIN_OVERLAP_POINTS`` points and ``MIN_OVERLAP_FRACTION`` of the measured range),
+gross outliers are set aside (:func:`find_outliers`), and the residual
+``r = m - s`` is explained by effects of a catalogue, chosen in stages.
 
-    BIC = n ln(RSS / n) + k ln(n)
+Noise model
+-----------
+Measured records rarely carry white noise: instrument filtering, a slowly
+drifting zero and the DEM curve's own path noise correlate neighbouring points.
+Every fit is scored under an AR(1) error on the point index, its coefficient
+phi fitted by maximum likelihood with each candidate (|phi| <= ``PHI_MAX``), and
+weighted by a noise profile that grows with the signal when the data make sure
+of it (:func:`noise_profile`). The criterion is
 
-with ``k`` the number of fitted parameters and ``n`` the number of overlap points.
+    BIC = n ln(|u|^2 / n) - ln(1 - phi^2) + k ln(n)
+
+with ``u`` the whitened residual (Prais-Winsten), ``k`` the effects' parameters
+and ``n`` the points; at phi = 0 it is the white-noise BIC n ln(RSS/n) + k ln(n).
+The fits are generalised least squares (the same whitening).
 
 Selection rule (guard against over-selection)
 ---------------------------------------------
-White measurement noise always lowers the RSS of a model with more parameters a
-little, and the delay and harmonic searches scan many shapes (a "look-elsewhere"
-gain). So the lowest BIC is *not* taken blindly. Starting from ``none`` (k = 0),
-the candidates are taken in order of increasing ``k``; the best (lowest BIC) of
-each group replaces the current choice only if its BIC is lower by more than
-``BIC_MARGIN`` = 10. Ten is the "very strong evidence" grade of Kass & Raftery
-(1995), a Bayes factor of about 150; for a one-parameter effect on pure noise it
-needs a chi-square(1) gain above 10 + ln(n) (about 15 at n = 150, p ~ 1e-4) and
-for the three-parameter harmonic a periodogram gain above 10 + 3 ln(n) (~25), so
-noise alone gives ``none``. Checked on white noise over the three test shapes
-(n = 120-300, 1000 seeds each): an effect was picked in at most 2 runs in 1000,
-while the largest noise-only gain stayed below ~13. The rule assumes independent
-noise: the Durbin-Watson statistic of the corrected residual is reported, and a
-warning issued below ``DW_WARNING``, since a serially correlated residual (an
-effect outside the catalogue, or coloured noise) makes every BIC gain look larger.
-Effects fitting about as well as the chosen one are listed in
+Stage by stage, each remaining effect is fitted on top of the effects already
+chosen and then jointly with them; within a stage the candidates are taken in
+order of increasing ``k`` and the best of each group replaces the current choice
+(start: nothing more) only if its BIC is lower by more than ``BIC_MARGIN`` = 10.
+Ten is the "very strong evidence" grade of Kass & Raftery (1995), a Bayes factor
+of about 150; for a one-parameter effect on pure noise it needs a chi-square(1)
+gain above 10 + ln(n) (about 15 at n = 150, p ~ 1e-4). After at most
+``MAX_STAGES`` stages, every chosen effect must still beat its absence by the
+margin (the others refitted), and an effect is swapped for another where that
+lowers the BIC (more parameters must pay the margin): the first stage's pick is
+the effect that best mimics the whole residual, which need not be one of its
+parts. Effects fitting about as well as stage 1's choice are listed in
 ``selection.ambiguous_with``.
+
+Verdict
+-------
+What the chosen effects leave is tested against its noise model
+(:func:`verdict`): Ljung-Box on the whitened residual, a generic smooth
+alternative (:func:`lack_of_fit_basis`) and a change point (:func:`change_point`)
+that must not beat the chosen effects by the margin, and phi not at its bound.
+If any finds structure, ``explained`` is false: the best catalogue fit is
+reported, the text says "outside the catalogue", and no mechanism is named.
 
 Catalogue design (how to add an effect)
 ---------------------------------------
@@ -49,7 +66,7 @@ in the order the candidates are reported). An entry holds
 ``initial_guess(data)``
     a list of starting vectors for the generic fit (``data`` is a :class:`FitData`);
 ``bounds(data)``
-    optional ``(lower, upper)`` for the generic fit;
+    optional ``(lower, upper)`` for the generic fit and the joint refinement of stages;
 ``solver(data)``
     optional dedicated solver returning ``theta``: a closed form for the linear
     effects, a grid + bounded 1-D search for ``delay``, variable projection
@@ -73,14 +90,19 @@ Library use::
 
     result = diagnose(x_m, y_m, x_s, y_s, experiment="track")
     s_fn = simulated_interpolant(x_s, y_s)
-    corrected = apply_effect(result["effect"], x, s_fn, result["parameters"],
-                             x0=result["x_range"][0])
+    corrected = apply_effects(result["effects"], x, s_fn, x0=result["x_range"][0])
+
+How often it answers right on records of known content: ``python3 -m analysis
+residual-survey`` (:mod:`analysis.residual_survey`).
 """
+import functools
+import itertools
+import sys
 from dataclasses import dataclass
 from typing import Callable, Optional
 
 import numpy as np
-from scipy import interpolate, optimize, signal, stats
+from scipy import interpolate, ndimage, optimize, signal, stats
 
 from analysis.io import AnalysisInputError, read_columns, write_json
 
@@ -92,12 +114,39 @@ MIN_OVERLAP_POINTS = 12
 DELAY_BOUND_FRACTION = 0.2
 # Coarse grid points of the delay search before the bounded 1-D refinement.
 DELAY_GRID_POINTS = 81
-# Durbin-Watson of the corrected residual below which a warning is issued.
-DW_WARNING = 1.0
+# The AR(1) noise model's coefficient is bounded to |phi| <= PHI_MAX: a stationary noise whose
+# correlation length is at most ~1/(1 - PHI_MAX) = 20 points. Structure smoother than that is
+# not noise, it is an effect (or an effect outside the catalogue).
+PHI_MAX = 0.95
+# Noise-model / fit alternations per candidate (the fit is weighted by phi, phi is re-estimated).
+AR_ITERATIONS = 3
+# Most effects a diagnosis chains (stages).
+MAX_STAGES = 2
+# The honest verdict: the residual left is tested by Ljung-Box at this size and lag count...
+LJUNG_BOX_ALPHA = 0.001
+LJUNG_BOX_LAGS = 20
+# ... and against a generic smooth alternative (Legendre polynomials in x up to this degree and
+# in the corrected curve up to LACK_OF_FIT_S_DEGREE), which must not beat the chosen effects by BIC_MARGIN.
+LACK_OF_FIT_X_DEGREE = 4
+LACK_OF_FIT_S_DEGREE = 3
+# Gross outliers: deviation from the running median of OUTLIER_WINDOW points above OUTLIER_Z
+# local robust standard deviations (over OUTLIER_SCALE_WINDOW points).
+OUTLIER_WINDOW = 7
+OUTLIER_SCALE_WINDOW = 61
+OUTLIER_Z = 8.0
+# A noise profile (heteroscedastic noise) varying less than this ratio over the record is taken as constant.
+NOISE_PROFILE_MIN_RATIO = 1.5
+# ... and used only when its slope is positive at this confidence (Theil-Sen interval).
+NOISE_PROFILE_CONFIDENCE = 0.999
+# The overlap of the measured and simulated x ranges must hold MIN_OVERLAP_POINTS measured points
+# and cover at least this fraction of the measured x range.
+MIN_OVERLAP_FRACTION = 0.1
 # Lomb-Scargle frequency-grid oversampling and number of peaks tried as
 # starting frequencies of the harmonic fit.
 SPECTRUM_OVERSAMPLING = 5
 HARMONIC_STARTS = 3
+# A harmonic repeats at least this many times over the overlap (else it is a bump, not periodic).
+HARMONIC_MIN_CYCLES = 2.0
 
 
 # --------------------------------------------------------------------------
@@ -309,9 +358,12 @@ def residual_diagnostics(x, r, s, dsdx):
 # --------------------------------------------------------------------------
 @dataclass(frozen=True)
 class FitData:
-    """What a fit sees: overlap abscissae ``x``, measured ``m``, simulated ``s`` at x,
-    the callable ``s_fn``, reference ``x0`` (first x), range ``span`` (x units),
-    residual ``r = m - s`` and its periodogram ``freq`` / ``power``."""
+    """What a fit sees: overlap abscissae ``x``, measured ``m``, the curve the effect is
+    applied to (``s`` at x and the callable ``s_fn``: the simulated curve, or the simulated
+    curve with the effects of earlier stages), reference ``x0`` (first x), range ``span``
+    (x units), residual ``r = m - s``, the AR(1) coefficient ``phi`` of the noise model the
+    fit is weighted by (0: white), and the periodogram ``freq`` / ``power`` of the whitened
+    residual (where a harmonic search starts)."""
 
     x: np.ndarray
     m: np.ndarray
@@ -322,6 +374,31 @@ class FitData:
     r: np.ndarray
     freq: np.ndarray
     power: np.ndarray
+    phi: float = 0.0
+    weight: Optional[np.ndarray] = None
+
+    def w(self, v):
+        """``v`` (first axis along x) divided by the noise's relative standard deviation (``1 / weight``,
+        :func:`noise_profile`) and whitened by this fit's AR(1) noise model (:func:`whiten`)."""
+        return whiten(_weighted(v, self.weight), self.phi)
+
+
+def _weighted(v, weight):
+    if weight is None:
+        return v
+    v = np.asarray(v, float)
+    return v * (weight if v.ndim == 1 else weight[:, None])
+
+
+def fit_data(x, m, s_fn, phi=0.0, x0=None, weight=None):
+    """:class:`FitData` of the measured ``m`` at ``x`` against the curve ``s_fn``, weighted by AR(1) ``phi``
+    and the noise profile's ``weight``; ``x0`` the reference abscissa (default the first x)."""
+    s = s_fn(x)
+    r = m - s
+    freq, power = periodogram(x, whiten(_weighted(r, weight), phi))
+    return FitData(x=x, m=m, s=s, s_fn=s_fn, x0=float(x[0]) if x0 is None else float(x0),
+                   span=float(x[-1] - x[0]), r=r,
+                   freq=freq, power=power, phi=float(phi), weight=weight)
 
 
 @dataclass(frozen=True)
@@ -352,8 +429,14 @@ def _model_offset(x, s_fn, theta, x0):
     return s_fn(x) + theta[0]
 
 
+def _wls(d, basis):
+    """Generalised least squares of the residual on one basis vector (whitened by d's noise model)."""
+    wb = d.w(np.asarray(basis, float))
+    return np.array([_ratio(np.dot(d.w(d.r), wb), np.dot(wb, wb))])
+
+
 def _solve_offset(d):
-    return np.array([d.r.mean()])
+    return _wls(d, np.ones_like(d.x))
 
 
 # --- scale: m = (1 + k) s ------------------------------------------------------
@@ -362,7 +445,7 @@ def _model_scale(x, s_fn, theta, x0):
 
 
 def _solve_scale(d):
-    return np.array([_ratio(np.dot(d.r, d.s), np.dot(d.s, d.s))])
+    return _wls(d, d.s)
 
 
 # --- drift: m = s + a x --------------------------------------------------------
@@ -371,7 +454,7 @@ def _model_drift(x, s_fn, theta, x0):
 
 
 def _solve_drift(d):
-    return np.array([_ratio(np.dot(d.r, d.x), np.dot(d.x, d.x))])
+    return _wls(d, d.x)
 
 
 # --- delay: m(x) = s(x - tau) ----------------------------------------------------
@@ -380,7 +463,7 @@ def _model_delay(x, s_fn, theta, x0):
 
 
 def _delay_rss(d, tau):
-    e = d.m - d.s_fn(d.x - tau)
+    e = d.w(d.m - d.s_fn(d.x - tau))
     return float(np.dot(e, e))
 
 
@@ -410,6 +493,11 @@ def _guess_damping(d):
     return [np.array([_ratio(np.dot(d.r, basis), np.dot(basis, basis))])]
 
 
+def _bounds_delay(d):
+    bound = DELAY_BOUND_FRACTION * d.span
+    return np.array([-bound]), np.array([bound])
+
+
 def _bounds_damping(d):
     limit = 20.0 / d.span  # exp(+-20) over the range: far beyond any plausible value
     return np.array([-limit]), np.array([limit])
@@ -427,13 +515,25 @@ def _harmonic_linear(d, frequency):
     sin/cos basis centred on the range). Returns (rss, amplitude, phase)."""
     xc = d.x0 + d.span / 2
     w = 2 * np.pi * frequency * (d.x - xc)
-    basis = np.column_stack([np.sin(w), np.cos(w)])
-    coef, *_ = np.linalg.lstsq(basis, d.r, rcond=None)
-    e = d.r - basis @ coef
+    basis = d.w(np.column_stack([np.sin(w), np.cos(w)]))
+    wr = d.w(d.r)
+    coef, *_ = np.linalg.lstsq(basis, wr, rcond=None)
+    e = wr - basis @ coef
     amplitude = float(np.hypot(*coef))
     phase_c = float(np.arctan2(coef[1], coef[0]))  # a sin(w + phi) = a cos(phi) sin w + a sin(phi) cos w
     phase = phase_c - 2 * np.pi * frequency * xc
     return float(np.dot(e, e)), amplitude, phase
+
+
+def _harmonic_band(d):
+    """Frequencies a harmonic may have: at least HARMONIC_MIN_CYCLES over the range, at most the
+    pseudo-Nyquist frequency. A "harmonic" of one cycle is a smooth bump, not an oscillation."""
+    return max(d.freq[0], HARMONIC_MIN_CYCLES / d.span), d.freq[-1]
+
+
+def _bounds_harmonic(d):
+    lo, hi = _harmonic_band(d)
+    return np.array([-np.inf, lo, -np.inf]), np.array([np.inf, hi, np.inf])
 
 
 def _local_peaks(power, count):
@@ -446,10 +546,11 @@ def _solve_harmonic(d):
     """Variable projection: amplitude and phase in closed form for each frequency,
     the frequency by a bounded scalar search around each of the strongest
     periodogram peaks of the residual."""
-    f_lo, f_hi = d.freq[0], d.freq[-1]
+    f_lo, f_hi = _harmonic_band(d)
     step = d.freq[1] - d.freq[0] if len(d.freq) > 1 else f_lo
+    band = np.flatnonzero(d.freq >= f_lo)
     best = None
-    for i in _local_peaks(d.power, HARMONIC_STARTS):
+    for i in band[_local_peaks(d.power[band], HARMONIC_STARTS)]:
         f0 = d.freq[i]
         lo, hi = max(f_lo, f0 - step), min(f_hi, f0 + step)
         res = optimize.minimize_scalar(lambda f: _harmonic_linear(d, f)[0], bounds=(lo, hi),
@@ -472,13 +573,13 @@ EFFECTS = {e.name: e for e in (
     Effect("drift", ("a",), _model_drift, lambda d: [np.zeros(1)], "m = s + a x",
            units=("y/x",), solver=_solve_drift),
     Effect("delay", ("tau",), _model_delay, lambda d: [np.zeros(1)], "m(x) = s(x - tau)",
-           units=("x",), solver=_solve_delay),
+           units=("x",), bounds=_bounds_delay, solver=_solve_delay),
     Effect("damping", ("zeta",), _model_damping, _guess_damping,
            "m = s exp(-zeta (x - x0)), x0 the first measured x", units=("1/x",),
            bounds=_bounds_damping),
     Effect("harmonic", ("amplitude", "frequency", "phase"), _model_harmonic,
            lambda d: [], "m = s + amplitude sin(2 pi frequency x + phase)",
-           units=("y", "cycles/x", "rad at x = 0"), solver=_solve_harmonic),
+           units=("y", "cycles/x", "rad at x = 0"), bounds=_bounds_harmonic, solver=_solve_harmonic),
 )}
 
 
@@ -521,7 +622,7 @@ def fit_effect(effect, d):
         return np.asarray(effect.solver(d), float)
 
     def residual(theta):
-        return d.m - effect.model(d.x, d.s_fn, theta, d.x0)
+        return d.w(d.m - effect.model(d.x, d.s_fn, theta, d.x0))
 
     bounds = effect.bounds(d) if effect.bounds else (-np.inf, np.inf)
     best = None
@@ -534,10 +635,151 @@ def fit_effect(effect, d):
 
 
 def bic(rss, n, k, scale):
-    """BIC = n ln(RSS/n) + k ln(n); the RSS is floored at (1e-12 scale)^2 n so an
-    exact fit stays finite. ``scale`` is a y magnitude (y units)."""
+    """White-noise BIC = n ln(RSS/n) + k ln(n); the RSS is floored at (1e-12 scale)^2 n so an
+    exact fit stays finite. ``scale`` is a y magnitude (y units). (The loop scores its model
+    runs with it; a diagnosis uses :func:`bic_ar1`, which is this at phi = 0.)"""
     floor = n * (1e-12 * max(scale, 1e-300)) ** 2
     return float(n * np.log(max(rss, floor) / n) + k * np.log(n))
+
+
+# --------------------------------------------------------------------------
+# Noise model: AR(1) on the point index
+# --------------------------------------------------------------------------
+def whiten(v, phi):
+    """Prais-Winsten whitening of an AR(1) error: u_0 = sqrt(1 - phi^2) v_0, u_t = v_t - phi v_(t-1).
+
+    Parameters
+    ----------
+    v : numpy.ndarray
+        Values along x (first axis), any units.
+    phi : float
+        AR(1) coefficient, |phi| < 1.
+
+    Returns
+    -------
+    numpy.ndarray
+        The innovations, same shape and units; ``v`` itself for phi = 0.
+    """
+    if phi == 0:
+        return v
+    v = np.asarray(v, float)
+    u = np.empty_like(v)
+    u[0] = np.sqrt(1.0 - phi * phi) * v[0]
+    u[1:] = v[1:] - phi * v[:-1]
+    return u
+
+
+def _ar1_objective(sums, n, phi):
+    """-2 ln L (constants dropped, sigma profiled) of an AR(1) error with coefficient phi."""
+    a, b, c = sums
+    return n * np.log(max(a - 2.0 * phi * b + phi * phi * c, 1e-300) / n) - np.log(1.0 - phi * phi)
+
+
+def ar1_fit(e):
+    """Maximum-likelihood AR(1) coefficient of a residual, bounded to |phi| <= PHI_MAX.
+
+    The exact Gaussian likelihood (Prais-Winsten: the first point at the stationary
+    variance) with the innovation variance profiled out; the sums of squares make it a
+    cheap 1-D bounded search.
+
+    Parameters
+    ----------
+    e : numpy.ndarray
+        Residual ordered by x (y units), at least 3 points.
+
+    Returns
+    -------
+    phi : float
+        The coefficient (lag-1 autocorrelation of the noise model).
+    objective : float
+        -2 ln L up to a constant, ``n ln(|u|^2 / n) - ln(1 - phi^2)``.
+    innovation_rss : float
+        |u|^2 of the whitened residual (y units squared).
+    """
+    e = np.asarray(e, float)
+    n = len(e)
+    sums = (float(np.dot(e, e)), float(np.dot(e[1:], e[:-1])), float(np.dot(e[1:-1], e[1:-1])))
+    res = optimize.minimize_scalar(lambda p: _ar1_objective(sums, n, p), bounds=(-PHI_MAX, PHI_MAX),
+                                   method="bounded", options={"xatol": 1e-5})
+    phi = float(res.x)
+    if _ar1_objective(sums, n, 0.0) <= res.fun:  # white is as likely: keep it exactly
+        phi = 0.0
+    u = whiten(e, phi)
+    return phi, float(_ar1_objective(sums, n, phi)), float(np.dot(u, u))
+
+
+def bic_ar1(e, k, scale, phi=None):
+    """BIC of a fit whose residual is ``e`` under the AR(1) noise model.
+
+    ``BIC = n ln(|u|^2 / n) - ln(1 - phi^2) + k ln(n)`` with ``u`` the whitened residual
+    and phi fitted (:func:`ar1_fit`) unless given; phi and the innovation variance are
+    counted in no candidate's k since every candidate has them. The |u|^2 is floored as in
+    :func:`bic`. Returns ``(bic, phi, innovation_rss)``.
+    """
+    e = np.asarray(e, float)
+    n = len(e)
+    if phi is None:
+        phi, _, urss = ar1_fit(e)
+    else:
+        u = whiten(e, phi)
+        urss = float(np.dot(u, u))
+    floor = n * (1e-12 * max(scale, 1e-300)) ** 2
+    value = n * np.log(max(urss, floor) / n) - np.log(1.0 - phi * phi) + k * np.log(n)
+    return float(value), float(phi), float(urss)
+
+
+def ljung_box(u, lags):
+    """Ljung-Box portmanteau test of a whitened residual for any serial correlation left.
+
+    Q = n (n + 2) sum_{k=1..h} rho_k^2 / (n - k), compared with chi-square(h - 1)
+    (one degree of freedom spent on the fitted AR(1) coefficient).
+
+    Returns
+    -------
+    dict
+        ``lags`` (h), ``q`` and ``p_value``.
+    """
+    u = np.asarray(u, float) - np.mean(u)
+    n = len(u)
+    h = int(min(lags, n - 2))
+    denom = float(np.dot(u, u))
+    if denom == 0 or h < 2:
+        return {"lags": h, "q": 0.0, "p_value": 1.0}
+    rho = np.array([np.dot(u[k:], u[:-k]) / denom for k in range(1, h + 1)])
+    q = float(n * (n + 2) * np.sum(rho ** 2 / (n - np.arange(1, h + 1))))
+    return {"lags": h, "q": q, "p_value": float(stats.chi2.sf(q, h - 1))}
+
+
+def find_outliers(r):
+    """Gross outliers of a residual: points far from their neighbours' running median.
+
+    A point is set aside when its deviation from the running median of
+    ``OUTLIER_WINDOW`` points exceeds ``OUTLIER_Z`` times the local robust scale
+    (1.4826 x the running median of the absolute deviations over ``OUTLIER_SCALE_WINDOW``
+    points, so heteroscedastic noise does not flag its loud stretch). A smooth effect,
+    a kink or correlated noise moves the running median with it and flags nothing.
+
+    Parameters
+    ----------
+    r : numpy.ndarray
+        Residual ordered by x (y units).
+
+    Returns
+    -------
+    numpy.ndarray of bool
+        True at the outliers.
+    """
+    r = np.asarray(r, float)
+    if len(r) < 2 * OUTLIER_WINDOW:
+        return np.zeros(len(r), bool)
+    dev = r - ndimage.median_filter(r, size=OUTLIER_WINDOW, mode="reflect")
+    absdev = np.abs(dev)
+    global_scale = 1.4826 * float(np.median(absdev))
+    if global_scale == 0:
+        return np.zeros(len(r), bool)
+    local = 1.4826 * ndimage.median_filter(absdev, size=OUTLIER_SCALE_WINDOW, mode="reflect")
+    scale = np.maximum(local, 0.5 * global_scale)
+    return absdev > OUTLIER_Z * scale
 
 
 def select(candidates, margin=None):
@@ -710,163 +952,678 @@ def at_precision(rmse, y_measured):
     return bool(rmse <= PRECISION_FLOOR * size)
 
 
-def diagnose(x_measured, y_measured, x_simulated, y_simulated, experiment=None):
-    """Diagnose the residual of a measured curve against a simulated one.
+def noise_profile(r, level):
+    """Relative standard deviation of the noise along a record: ``g = a + b |level|``, RMS 1.
+
+    Measuring noise often grows with the signal (a gain error per reading). The line is
+    fitted (Theil-Sen, robust) to the residual's point-to-point differences ``|r_t - r_(t-1)|``
+    against the mean ``|level|`` of the two points: differencing cancels smooth effects, so
+    what is fitted is the noise. The profile is used only where the slope is positive at
+    ``NOISE_PROFILE_CONFIDENCE`` (noise growing with the signal, as a gain's does); a
+    chance slope of a homoscedastic record would otherwise weight it at random. ``g`` is floored at ``0.2 max g``; a profile varying less
+    than ``NOISE_PROFILE_MIN_RATIO`` over the record is taken as constant (ones), so that a
+    homoscedastic record is not weighted by its own noise.
 
     Parameters
     ----------
-    x_measured, y_measured : array_like
-        Measured curve (x units, y units).
-    x_simulated, y_simulated : array_like
-        Simulated curve on its own grid (same units).
-    experiment : {"specimen", "resistance", "track"}, optional
-        Adds ``mechanism`` (the physical reading of the chosen effect).
+    r : numpy.ndarray
+        Residual ordered by x (y units).
+    level : numpy.ndarray
+        The curve the noise may scale with (the simulated or corrected curve at x, y units).
+
+    Returns
+    -------
+    numpy.ndarray
+        g at each point (dimensionless, root mean square 1).
+    """
+    r, level = np.asarray(r, float), np.abs(np.asarray(level, float))
+    ones = np.ones(len(r))
+    if len(r) < 2 * OUTLIER_WINDOW or np.ptp(level) == 0:
+        return ones
+    d = np.abs(np.diff(r))
+    mid = 0.5 * (level[1:] + level[:-1])
+    slope, intercept, low, _ = stats.theilslopes(d, mid, alpha=NOISE_PROFILE_CONFIDENCE)
+    if low <= 0:  # no noise growing with the signal that the data make sure of
+        return ones
+    g = intercept + slope * level
+    g = np.maximum(g, 0.2 * np.max(g)) if np.max(g) > 0 else ones
+    if np.max(g) < NOISE_PROFILE_MIN_RATIO * np.min(g):
+        return ones
+    return g / np.sqrt(np.mean(g * g))
+
+
+def clean_record(x, y, label):
+    """A record as the diagnosis uses it: finite rows only, sorted by x, repeated x averaged.
+
+    Parameters
+    ----------
+    x, y : array_like
+        Abscissae (x units) and ordinates (y units), one row each, any order.
+    label : str
+        Name used in errors (``measured``, ``simulated``).
+
+    Returns
+    -------
+    x, y : numpy.ndarray
+        Sorted unique abscissae and their mean ordinates.
+    n_dropped : int
+        Rows with a NaN or infinite x or y, dropped.
+    n_merged : int
+        Rows folded into another of the same x (their y averaged).
+    """
+    x = np.asarray(x, float).ravel()
+    y = np.asarray(y, float).ravel()
+    if x.shape != y.shape:
+        raise AnalysisInputError(f"{label}: {len(x)} x values but {len(y)} y values")
+    keep = np.isfinite(x) & np.isfinite(y)
+    x, y = x[keep], y[keep]
+    ux, inverse = np.unique(x, return_inverse=True)
+    uy = np.bincount(inverse, weights=y, minlength=len(ux)) / np.bincount(inverse, minlength=len(ux))
+    return ux, uy, int(np.sum(~keep)), int(len(x) - len(ux))
+
+
+def _apply_one(effect, theta, fn, x0, x):
+    return effect.model(x, fn, theta, x0)
+
+
+def compose(curve, stack, x0):
+    """The curve with the effects of ``stack`` (a list of ``(Effect, theta)``) applied in order.
+
+    Each effect acts on the curve the ones before it made, e.g. ``[scale, drift]`` is
+    ``(1 + k) s(x) + a x`` and ``[delay, damping]`` is ``s(x - tau) exp(-zeta (x - x0))``.
+    Returns a callable of x (x units -> y units).
+    """
+    fn = curve
+    for effect, theta in stack:
+        fn = functools.partial(_apply_one, effect, np.asarray(theta, float), fn, x0)
+    return fn
+
+
+def _n_parameters(stack):
+    return int(sum(len(effect.parameters) for effect, _ in stack))
+
+
+@dataclass(frozen=True)
+class _Points:
+    """The points a selection works on: sorted ``x``, measured ``m``, the simulated ``curve``, the
+    reference ``x0``, the y magnitude ``scale`` and the noise profile's ``weight`` (1 / relative SD)."""
+
+    x: np.ndarray
+    m: np.ndarray
+    curve: Callable
+    x0: float
+    scale: float
+    weight: np.ndarray
+
+
+def _refine(p, stack, phi):
+    """Joint least squares of every parameter of ``stack``, weighted by the noise model (``phi``, weight).
+
+    Effects fitted one after another are not each other's best fit (a gain fitted first takes
+    part of a drift); the joint refinement from the stage-wise values removes that bias.
+    """
+    if _n_parameters(stack) == 0:
+        return stack
+    d = fit_data(p.x, p.m, p.curve, phi, p.x0, p.weight)
+    sizes = [len(e.parameters) for e, _ in stack]
+    lo, hi = [], []
+    for effect, _ in stack:
+        b = effect.bounds(d) if effect.bounds else (np.full(len(effect.parameters), -np.inf),
+                                                   np.full(len(effect.parameters), np.inf))
+        lo.append(np.asarray(b[0], float))
+        hi.append(np.asarray(b[1], float))
+    lo, hi = np.concatenate(lo), np.concatenate(hi)
+    theta0 = np.concatenate([np.asarray(t, float) for _, t in stack])
+    inner = np.where(np.isfinite(hi - lo), 1e-9 * (hi - lo), 0.0)
+    theta0 = np.clip(theta0, lo + inner, hi - inner)
+    cuts = np.cumsum(sizes)[:-1]
+
+    def split(theta):
+        return [(effect, part) for (effect, _), part in zip(stack, np.split(theta, cuts))]
+
+    def resid(theta):
+        return d.w(p.m - compose(p.curve, split(theta), p.x0)(p.x))
+
+    cost0 = float(np.sum(resid(theta0) ** 2))
+    res = optimize.least_squares(resid, theta0, bounds=(lo, hi), x_scale="jac")
+    return split(res.x) if 2 * res.cost <= cost0 else split(theta0)
+
+
+def _score(p, stack):
+    """Prediction, residual, AR(1) BIC (of the weighted residual), phi and RSS of a fitted stack."""
+    pred = compose(p.curve, stack, p.x0)(p.x)
+    e = p.m - pred
+    value, phi, _ = bic_ar1(e * p.weight, _n_parameters(stack), p.scale)
+    return {"stack": stack, "prediction": pred, "e": e, "bic": value, "phi": phi,
+            "rss": float(np.dot(e, e)), "rmse": float(np.sqrt(np.mean(e * e)))}
+
+
+def _fit_on_top(p, base_stack, effect, phi):
+    """Fit ``effect`` on top of ``base_stack`` (then jointly with it), alternating with the noise model.
+
+    Each pass fits the parameters weighted by the current phi (GLS), then re-estimates phi
+    from what is left; ``AR_ITERATIONS`` passes at most.
+    """
+    fit = None
+    for _ in range(AR_ITERATIONS):
+        d = fit_data(p.x, p.m, compose(p.curve, base_stack, p.x0), phi, p.x0, p.weight)
+        stack = list(base_stack) + [(effect, fit_effect(effect, d))]
+        if base_stack:
+            stack = _refine(p, stack, phi)
+        fit = _score(p, stack)
+        converged = abs(fit["phi"] - phi) < 5e-3
+        phi = fit["phi"]
+        if converged:
+            break
+    return fit
+
+
+def _refit(p, stack, phi):
+    """A stack refitted jointly (e.g. with one effect taken out), alternating with the noise model."""
+    fit = _score(p, stack)
+    for _ in range(AR_ITERATIONS):
+        stack = _refine(p, stack, phi)
+        fit = _score(p, stack)
+        converged = abs(fit["phi"] - phi) < 5e-3
+        phi = fit["phi"]
+        if converged:
+            break
+    return fit
+
+
+def _candidate_record(effect, fit):
+    theta = fit["stack"][-1][1]
+    return {"parameters": dict(zip(effect.parameters, map(float, theta))), "model": effect.description,
+            "parameter_units": dict(zip(effect.parameters, effect.units)), "k": len(effect.parameters),
+            "rss": fit["rss"], "bic": fit["bic"], "rmse": fit["rmse"], "noise_lag1_autocorrelation": fit["phi"]}
+
+
+def lack_of_fit_basis(x, prediction):
+    """Generic smooth alternative to the chosen effects: Legendre polynomials of x (degree 0 to
+    ``LACK_OF_FIT_X_DEGREE``) and of the corrected curve (degree 1 to ``LACK_OF_FIT_S_DEGREE``),
+    each variable mapped onto [-1, 1]. Columns of a (n, p) array."""
+    def unit(v):
+        span = float(np.ptp(v))
+        return 2.0 * (v - v.min()) / span - 1.0 if span > 0 else np.zeros_like(v)
+
+    xu, su = unit(np.asarray(x, float)), unit(np.asarray(prediction, float))
+    cols = [np.polynomial.legendre.legval(xu, np.eye(LACK_OF_FIT_X_DEGREE + 1)[j])
+            for j in range(LACK_OF_FIT_X_DEGREE + 1)]
+    if np.ptp(su) > 0:
+        cols += [np.polynomial.legendre.legval(su, np.eye(LACK_OF_FIT_S_DEGREE + 1)[j])
+                 for j in range(1, LACK_OF_FIT_S_DEGREE + 1)]
+    return np.column_stack(cols)
+
+
+def verdict(x, e, prediction, phi, k, scale, weight=None):
+    """Whether the residual ``e`` left by the chosen effects is explained by its noise model.
+
+    Two tests, either of which finds structure:
+
+    - **Ljung-Box** on the whitened residual (``LJUNG_BOX_LAGS`` lags, chi-square with one
+      degree of freedom less for phi): p below ``LJUNG_BOX_ALPHA`` means correlation the
+      AR(1) noise model does not carry (e.g. an oscillation, a periodic error);
+    - **lack of fit**: a generic smooth alternative (:func:`lack_of_fit_basis`, fitted by GLS
+      on top of the chosen effects) beats them by more than ``BIC_MARGIN`` under the same
+      selection rule: the residual has a smooth shape that no catalogue effect is (a
+      saturation, a nonlinearity);
+    - **a change point**: a step or a kink at the best place (:func:`change_point`) beats them
+      by the margin (a slip, a re-zeroed or clipping sensor);
+    - **the noise model at its bound**: phi at ``PHI_MAX`` means the residual is smoother than
+      any noise the model admits (structure the AR(1) is stretched to absorb).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Sorted abscissae (x units).
+    e : numpy.ndarray
+        Residual after the chosen effects (y units).
+    prediction : numpy.ndarray
+        The corrected simulated curve at x (y units).
+    phi : float
+        AR(1) coefficient of ``e``.
+    k : int
+        Parameters of the chosen effects.
+    scale : float
+        y magnitude for the RSS floor (y units).
+    weight : numpy.ndarray, optional
+        1 / the noise's relative standard deviation (:func:`noise_profile`); default ones.
 
     Returns
     -------
     dict
-        ``effect``, ``parameters``, ``rmse_before/after`` (y units),
-        ``r2_before/after``, ``candidates`` (per effect: parameters, k, rss,
-        bic, delta_bic_vs_none, rmse), ``diagnostics`` (of r = m - s) and
-        ``diagnostics_after`` (of the corrected residual), ``n_points`` (overlap),
-        ``n_measured``, ``n_simulated``, ``x_range`` (overlap, x units),
-        ``selection`` (rule, BIC margin, ``ambiguous_with``: effects that
-        fit about as well as the chosen one, and ``at_precision``: the residual's RMSE is
-        below ``PRECISION_FLOOR`` x the measured curve's size (:func:`at_precision`), so it
-        is ``none`` whatever its shape) and, with ``experiment``, ``mechanism``.
+        ``explained`` (bool), ``ljung_box`` (lags, q, p_value, alpha, structured),
+        ``lack_of_fit`` (k, delta_bic, margin, structured) and ``phi_at_bound``.
+    """
+    weight = np.ones(len(e)) if weight is None else np.asarray(weight, float)
+    e = e * weight
+    lb = ljung_box(whiten(e, phi), LJUNG_BOX_LAGS)
+    lb.update(alpha=LJUNG_BOX_ALPHA, structured=bool(lb["p_value"] < LJUNG_BOX_ALPHA))
+    basis = lack_of_fit_basis(x, prediction) * weight[:, None]
+    base_bic = bic_ar1(e, k, scale)[0]
+    delta, p = _alternative_gain(e, basis, phi, k, scale, base_bic)
+    lof = {"basis": f"Legendre P0-P{LACK_OF_FIT_X_DEGREE} of x, P1-P{LACK_OF_FIT_S_DEGREE} of the corrected curve",
+           "k": int(p), "delta_bic": delta, "margin": BIC_MARGIN, "structured": bool(delta > BIC_MARGIN)}
+    change = change_point(x, e, phi, weight, k, scale, base_bic, basis)
+    at_bound = bool(abs(phi) >= PHI_MAX - 1e-3)
+    return {"explained": not (lb["structured"] or lof["structured"] or change["structured"] or at_bound),
+            "ljung_box": lb, "lack_of_fit": lof, "change_point": change, "phi_at_bound": at_bound}
+
+
+def _alternative_gain(e, basis, phi, k, scale, base_bic):
+    """BIC gain of an alternative (the columns of ``basis``, weighted like ``e``) added to the chosen effects,
+    fitted by GLS alternating with the AR(1) phi. Returns (gain, rank of the basis)."""
+    alt_phi, alt_bic, p = phi, base_bic, 0
+    for _ in range(AR_ITERATIONS):
+        coef, _, p, _ = np.linalg.lstsq(whiten(basis, alt_phi), whiten(e, alt_phi), rcond=None)
+        alt_bic, new_phi, _ = bic_ar1(e - basis @ coef, k + int(p), scale)
+        converged = abs(new_phi - alt_phi) < 5e-3
+        alt_phi = new_phi
+        if converged:
+            break
+    return float(base_bic - alt_bic), int(p)
+
+
+def change_point(x, e_weighted, phi, weight, k, scale, base_bic, smooth_basis):
+    """A step H(x - x_c) or a hinge (x - x_c)+ at the best place, with the smooth alternative
+    (``smooth_basis``, :func:`lack_of_fit_basis`) beside it to take up what the chosen effects bent to
+    fit the break: a slip, a re-zeroed or clipping sensor, a change of regime. The position is scanned
+    over the record (the outer ``OUTLIER_WINDOW`` points left out) and counted as a parameter.
+    Structured when it beats the chosen effects by more than ``BIC_MARGIN``.
+
+    Returns
+    -------
+    dict
+        ``kind`` (step or hinge), ``x`` (x units), ``delta_bic``, ``margin``, ``structured``.
+    """
+    n = len(x)
+    positions = np.arange(OUTLIER_WINDOW, n - OUTLIER_WINDOW)
+    best = {"kind": None, "x": None, "delta_bic": -np.inf}
+    if len(positions) == 0:
+        return {**best, "margin": BIC_MARGIN, "structured": False}
+    ws = whiten(smooth_basis, phi)
+    q, _ = np.linalg.qr(ws)
+    target = whiten(e_weighted, phi)
+    target = target - q @ (q.T @ target)  # the scan sees what the smooth alternative leaves
+    for kind in ("step", "hinge"):
+        xc = x[positions]
+        raw = (x[:, None] >= xc[None, :]).astype(float) if kind == "step" else np.maximum(x[:, None] - xc[None, :], 0.0)
+        raw = raw * weight[:, None]
+        cols = whiten(raw, phi)
+        cols = cols - q @ (q.T @ cols)
+        norm = np.einsum("ij,ij->j", cols, cols)
+        gain = np.where(norm > 1e-12 * np.max(norm), (cols.T @ target) ** 2 / np.maximum(norm, 1e-300), 0.0)
+        j = int(np.argmax(gain))
+        delta, _ = _alternative_gain(e_weighted, np.column_stack([smooth_basis, raw[:, j]]), phi, k + 1, scale,
+                                     base_bic)
+        if delta > best["delta_bic"]:
+            best = {"kind": kind, "x": float(xc[j]), "delta_bic": delta}
+    return {**best, "margin": BIC_MARGIN, "structured": bool(best["delta_bic"] > BIC_MARGIN)}
+
+
+def _effect_entries(x, m, curve, stack, x0, experiment):
+    """The chosen effects in order, each with its (joint) parameters and the RMSE after it."""
+    out = []
+    for i, (effect, theta) in enumerate(stack):
+        e = m - compose(curve, stack[:i + 1], x0)(x)
+        entry = {"effect": effect.name, "parameters": dict(zip(effect.parameters, map(float, theta))),
+                 "parameter_units": dict(zip(effect.parameters, effect.units)),
+                 "rmse_after": float(np.sqrt(np.mean(e * e)))}
+        if experiment is not None:
+            entry["mechanism"] = mechanism(experiment, effect.name)
+        out.append(entry)
+    return out
+
+
+def _select_stages(p, max_stages):
+    """The staged selection on one set of points (see the module docstring): forward stages,
+    then backward (every effect must beat its absence by the margin), then swaps (an effect
+    replaced by another where that lowers the BIC: the first stages' pick need not be the
+    right one once a second effect is in)."""
+    base = _score(p, [])
+    none_record = {"parameters": {}, "model": EFFECTS["none"].description, "parameter_units": {}, "k": 0,
+                   "rss": base["rss"], "bic": base["bic"], "rmse": base["rmse"],
+                   "noise_lag1_autocorrelation": base["phi"]}
+    rounding = at_precision(base["rmse"], p.m)
+    stages, candidates, ambiguous = [], {"none": none_record}, []
+    fits = {}
+    chosen = base
+    while not rounding and len(stages) < max_stages:
+        taken = {effect.name for effect, _ in chosen["stack"]}
+        stage_candidates = {"none": {"k": 0, "bic": chosen["bic"]}}
+        fits = {}
+        for name, effect in EFFECTS.items():
+            if name == "none" or name in taken:
+                continue
+            fit = _fit_on_top(p, chosen["stack"], effect, chosen["phi"])
+            fits[name] = fit
+            stage_candidates[name] = {"k": len(effect.parameters), "bic": fit["bic"]}
+            if not stages:
+                record = _candidate_record(effect, fit)
+                if name == "delay":
+                    record["n_outside_simulated"] = int(np.sum(p.curve.outside(p.x - fit["stack"][-1][1][0])))
+                candidates[name] = record
+        pick = select(stage_candidates)
+        stages.append({"stage": len(stages) + 1, "effect": pick,
+                       "delta_bic": {name: float(chosen["bic"] - c["bic"]) for name, c in stage_candidates.items()
+                                     if name != "none"}})
+        if len(stages) == 1:
+            ambiguous = rivals(candidates, pick)
+        if pick == "none" and not chosen["stack"] and max_stages >= 2:
+            # two effects that cancel in part (an offset and a drift of opposite signs) are each too weak alone:
+            # the pairs, fitted jointly, under the same rule (by increasing k, the margin over nothing)
+            pairs = {"none": {"k": 0, "bic": chosen["bic"]}}
+            for first, second in itertools.combinations(fits, 2):
+                fit = _fit_on_top(p, fits[first]["stack"], EFFECTS[second], fits[first]["phi"])
+                fits[f"{first}+{second}"] = fit
+                pairs[f"{first}+{second}"] = {"k": _n_parameters(fit["stack"]), "bic": fit["bic"]}
+            pick = select(pairs)
+            stages[-1]["pairs_delta_bic"] = {name: float(chosen["bic"] - c["bic"]) for name, c in pairs.items()
+                                             if name != "none"}
+            stages[-1]["effect"] = pick
+            if pick != "none":
+                chosen = fits[pick]
+            break
+        if pick == "none":
+            break
+        chosen = fits[pick]
+    # Backward: every effect kept must still beat its absence by the margin, the others refitted jointly
+    removed = []
+    while len(chosen["stack"]) >= 2:
+        trials = []
+        for i in range(len(chosen["stack"])):
+            reduced = _refit(p, chosen["stack"][:i] + chosen["stack"][i + 1:], chosen["phi"])
+            trials.append((reduced["bic"], i, reduced))
+        best_bic, i, reduced = min(trials, key=lambda t: t[0])
+        if chosen["bic"] < best_bic - BIC_MARGIN:
+            break
+        removed.append(chosen["stack"][i][0].name)
+        chosen = reduced
+    swapped = []
+    for _ in range(2 * MAX_STAGES):
+        if not chosen["stack"]:
+            break
+        taken = {effect.name for effect, _ in chosen["stack"]}
+        best = None
+        for i in range(len(chosen["stack"])):
+            others = chosen["stack"][:i] + chosen["stack"][i + 1:]
+            for name, effect in EFFECTS.items():
+                if name == "none" or name in taken:
+                    continue
+                trial = _fit_on_top(p, others, effect, chosen["phi"])
+                # the selection rule: more parameters must pay the margin, fewer or as many only do better
+                gain = chosen["bic"] - trial["bic"]
+                need = BIC_MARGIN if len(effect.parameters) > len(chosen["stack"][i][0].parameters) else 0.0
+                if gain > need and (best is None or trial["bic"] < best[0]["bic"]):
+                    best = (trial, chosen["stack"][i][0].name, name)
+        if best is None:
+            break
+        swapped.append({"out": best[1], "in": best[2], "delta_bic": float(chosen["bic"] - best[0]["bic"])})
+        chosen = best[0]
+    if len(chosen["stack"]) >= 2:  # effects do not commute ((s + c) e^(-zeta x) is not s e^(-zeta x) + c): the
+        # order that fits better
+        for order in itertools.permutations(chosen["stack"]):
+            if list(order) == chosen["stack"]:
+                continue
+            trial = _refit(p, list(order), chosen["phi"])
+            if trial["bic"] < chosen["bic"]:
+                chosen = trial
+    return base, chosen, stages, candidates, ambiguous, removed, swapped, rounding
+
+
+def diagnose(x_measured, y_measured, x_simulated, y_simulated, experiment=None, max_stages=None):
+    """Diagnose the residual of a measured curve against a simulated one, in stages.
+
+    Parameters
+    ----------
+    x_measured, y_measured : array_like
+        Measured curve (x units, y units): any order; rows with NaN/inf are dropped and
+        counted, repeated x averaged.
+    x_simulated, y_simulated : array_like
+        Simulated curve on its own grid (same units; the same cleaning).
+    experiment : {"specimen", "resistance", "track"}, optional
+        Adds ``mechanism`` (the physical reading of the first effect) and a mechanism per
+        effect in ``effects``.
+    max_stages : int, optional
+        Most effects chained (default ``MAX_STAGES``).
+
+    Returns
+    -------
+    dict
+        ``effects`` (the chosen effects in order, ``[]`` for none: effect, parameters, RMSE
+        after it, with ``experiment`` its mechanism), ``explained`` and ``verdict`` (the tests
+        of what is left), ``noise_sigma`` / ``noise_lag1_autocorrelation`` (the AR(1) noise
+        model of what is left; sigma is the noise's own standard deviation, y units),
+        ``effect`` / ``parameters`` (the first effect, or ``none``), ``rmse_before/after``
+        (y units), ``r2_before/after``, ``stages`` (per stage: the pick and every candidate's
+        BIC gain over the stage's base), ``removed`` (effects a later one made redundant),
+        ``candidates`` (stage 1, per effect: parameters, k, rss, bic, delta_bic_vs_none, rmse,
+        noise_lag1_autocorrelation), ``diagnostics`` (of r = m - s) and ``diagnostics_after``,
+        ``records`` (rows dropped, merged, set aside as outliers, the overlap), ``n_points``,
+        ``n_measured``, ``n_simulated``, ``x_range`` (overlap, x units) and ``selection``.
     """
     if experiment is not None and experiment not in MECHANISMS:
         raise AnalysisInputError(f"unknown experiment {experiment!r}; known: {', '.join(MECHANISMS)}")
-    for label, values in (("x_measured", x_measured), ("y_measured", y_measured), ("x_simulated", x_simulated),
-                          ("y_simulated", y_simulated)):
-        if not np.all(np.isfinite(np.asarray(values, float))):
-            raise AnalysisInputError(f"{label} holds NaN or infinite values")
-    curve = SimulatedCurve(x_simulated, y_simulated)
-    x, m = overlap(x_measured, y_measured, curve)
-    n = len(x)
-    if n < MIN_OVERLAP_POINTS or np.ptp(x) == 0:
+    max_stages = MAX_STAGES if max_stages is None else int(max_stages)
+    xm_all, ym_all, dropped_m, merged_m = clean_record(x_measured, y_measured, "measured")
+    xs_all, ys_all, dropped_s, merged_s = clean_record(x_simulated, y_simulated, "simulated")
+    curve = SimulatedCurve(xs_all, ys_all)
+    x, m = overlap(xm_all, ym_all, curve)
+    n_overlap = len(x)
+    measured_span = float(np.ptp(xm_all)) if len(xm_all) else 0.0
+    fraction = float(np.ptp(x)) / measured_span if n_overlap and measured_span > 0 else 0.0
+    if n_overlap < MIN_OVERLAP_POINTS or np.ptp(x) == 0 or fraction < MIN_OVERLAP_FRACTION:
         raise AnalysisInputError(
-            f"only {n} measured points lie in the overlap with the simulated x range "
-            f"[{curve.x_min:.6g}, {curve.x_max:.6g}]; need {MIN_OVERLAP_POINTS}")
+            f"only {n_overlap} measured points ({100 * fraction:.3g} % of the measured x range) lie in the overlap "
+            f"with the simulated x range [{curve.x_min:.6g}, {curve.x_max:.6g}]; need {MIN_OVERLAP_POINTS} points "
+            f"and {100 * MIN_OVERLAP_FRACTION:g} %")
+    # Outliers and the noise profile: found on the residual against the simulated curve, then again on what
+    # the chosen effects leave (a sharp effect, e.g. a delay of a pulse, is neither once it is fitted)
+    x_all, m_all, x0 = x, m, float(x[0])
+    scale = float(np.max(np.abs(m_all))) or 1.0
+    level = curve(x_all)
+    outliers = find_outliers(m_all - level)
+    weight = 1.0 / noise_profile(m_all - level, level)
+    for attempt in range(2):
+        keep = ~outliers
+        x, m = x_all[keep], m_all[keep]
+        p = _Points(x=x, m=m, curve=curve, x0=x0, scale=scale, weight=weight[keep])
+        base, chosen, stages, candidates, ambiguous, removed, swapped, rounding = _select_stages(p, max_stages)
+        level = compose(curve, chosen["stack"], x0)(x_all)
+        again = find_outliers(m_all - level)
+        weight_again = 1.0 / noise_profile(m_all - level, level)
+        if attempt or (np.array_equal(again, outliers) and np.allclose(weight_again, weight, rtol=0.1)):
+            break
+        outliers, weight = again, weight_again
+    outliers_x = x_all[outliers]
+    n = len(x)
     s = curve(x)
     r = m - s
-    freq, power = periodogram(x, r)
-    d = FitData(x=x, m=m, s=s, s_fn=curve, x0=float(x[0]), span=float(x[-1] - x[0]),
-                r=r, freq=freq, power=power)
-    scale = float(np.max(np.abs(m))) or 1.0
-
-    candidates = {}
-    predictions = {}
-    for name, effect in EFFECTS.items():
-        theta = fit_effect(effect, d)
-        pred = effect.model(x, curve, theta, d.x0)
-        rss = float(np.sum((m - pred) ** 2))
-        k = len(effect.parameters)
-        candidates[name] = {
-            "parameters": dict(zip(effect.parameters, map(float, theta))),
-            "model": effect.description,
-            "parameter_units": dict(zip(effect.parameters, effect.units)),
-            "k": k, "rss": rss, "bic": bic(rss, n, k, scale),
-            "rmse": float(np.sqrt(rss / n)),
-        }
-        if name == "delay":
-            candidates[name]["n_outside_simulated"] = int(np.sum(curve.outside(x - theta[0])))
-        predictions[name] = pred
     for c in candidates.values():
         c["delta_bic_vs_none"] = candidates["none"]["bic"] - c["bic"]
-
-    chosen = select(candidates)
-    # a residual at the data's precision has no effect in it, whatever the BIC says of its last digits
-    rounding = at_precision(candidates["none"]["rmse"], m)
-    if rounding:
-        chosen = "none"
-    corrected = predictions[chosen]
-    after = m - corrected
-    lag1, dw = serial_correlation(after)
+    stack = chosen["stack"]
+    e = chosen["e"]
+    check = verdict(x, e, chosen["prediction"], chosen["phi"], _n_parameters(stack), scale, p.weight)
+    if rounding:  # a residual at the data's precision: its last digits' "structure" means nothing
+        check["explained"] = True
+    phi = chosen["phi"]
+    innovation = float(np.sqrt(np.mean(whiten(e * p.weight, phi) ** 2)))
+    noise_sigma = innovation / np.sqrt(1.0 - phi * phi)
+    first = stack[0] if stack else None
+    lag1, dw = serial_correlation(e)
     warnings = []
-    if np.isfinite(dw) and dw < DW_WARNING and not rounding:  # the rounding's serial correlation means nothing
-        warnings.append(f"the corrected residual is still serially correlated (Durbin-Watson "
-                        f"{dw:.2f} < {DW_WARNING:g}): an effect outside the catalogue, or "
-                        f"correlated noise that makes BIC gains look larger")
+    if not check["explained"]:
+        best = " + ".join(effect.name for effect, _ in stack) or "none"
+        warnings.append(f"outside the catalogue: the residual left after the best catalogue fit ({best}) is still "
+                        f"structured beyond its noise model (Ljung-Box p {check['ljung_box']['p_value']:.2g}, "
+                        f"lack-of-fit BIC gain {check['lack_of_fit']['delta_bic']:.1f}); no mechanism is named")
     result = {
-        "effect": chosen,
-        "parameters": candidates[chosen]["parameters"],
-        "rmse_before": candidates["none"]["rmse"],
-        "rmse_after": candidates[chosen]["rmse"],
+        "effect": first[0].name if first else "none",
+        "parameters": dict(zip(first[0].parameters, map(float, first[1]))) if first else {},
+        "effects": _effect_entries(x, m, curve, stack, x0, experiment),
+        "explained": bool(check["explained"]),
+        "verdict": check,
+        "noise_sigma": float(noise_sigma),
+        "noise_lag1_autocorrelation": float(phi),
+        "noise": {"model": "AR(1) on the point index", "sigma": float(noise_sigma),
+                  "innovation_sigma": innovation, "lag1_autocorrelation": float(phi), "phi_max": PHI_MAX,
+                  "phi_at_bound": bool(abs(phi) >= PHI_MAX - 1e-3)},
+        "rmse_before": base["rmse"],
+        "rmse_after": chosen["rmse"],
         "r2_before": r_squared(m, s),
-        "r2_after": r_squared(m, corrected),
+        "r2_after": r_squared(m, chosen["prediction"]),
         "n_points": n,
-        "n_measured": int(len(np.asarray(x_measured))),
-        "n_simulated": int(len(np.asarray(x_simulated))),
+        "n_measured": int(np.asarray(x_measured).size),
+        "n_simulated": int(np.asarray(x_simulated).size),
         "x_range": [float(x[0]), float(x[-1])],
+        "records": {
+            "n_dropped_measured": dropped_m, "n_dropped_simulated": dropped_s,
+            "n_merged_measured": merged_m, "n_merged_simulated": merged_s,
+            "n_outliers": int(outliers.sum()), "outliers_x": [float(v) for v in outliers_x],
+            "outlier_rule": f"|r - running median of {OUTLIER_WINDOW}| > {OUTLIER_Z:g} local robust SD",
+            "overlap": {"x_range": [float(x[0]), float(x[-1])], "n_points": n_overlap,
+                        "fraction_of_measured_range": fraction},
+        },
+        "stages": stages,
+        "removed": removed,
+        "swapped": swapped,
         "selection": {
-            "criterion": "BIC = n ln(RSS/n) + k ln(n)",
-            "rule": "by increasing k, a group's best effect replaces the current choice "
-                    "(start: none) only if it lowers BIC by more than bic_margin",
+            "criterion": "BIC = n ln(|u|^2/n) - ln(1 - phi^2) + k ln(n), u the AR(1)-whitened residual",
+            "rule": "stage by stage, by increasing k, a group's best effect (fitted on top of the effects chosen, "
+                    "then jointly with them) replaces the current choice (start: none) only if it lowers BIC by "
+                    "more than bic_margin; then every chosen effect must beat its absence by bic_margin",
             "bic_margin": BIC_MARGIN,
-            "ambiguous_with": [] if rounding else rivals(candidates, chosen),
+            "max_stages": max_stages,
+            "ambiguous_with": [] if rounding else ambiguous,
             "at_precision": rounding,
             "precision_floor": PRECISION_FLOOR,
             "warnings": warnings,
         },
         "candidates": candidates,
         "diagnostics": residual_diagnostics(x, r, s, curve.derivative(x)),
-        "diagnostics_after": {"bias": float(after.mean()), "lag1_autocorrelation": lag1,
-                              "durbin_watson": dw},
+        "diagnostics_after": {"bias": float(e.mean()), "lag1_autocorrelation": lag1, "durbin_watson": dw},
     }
     if experiment is not None:
         result["experiment"] = experiment
-        result["mechanism"] = mechanism(experiment, chosen)
+        if check["explained"]:
+            result["mechanism"] = mechanism(experiment, result["effect"])
+        else:
+            result["mechanism"] = {"name": "unexplained", "switch": None,
+                                   "description": "the residual is outside the catalogue: no catalogue effect, nor "
+                                                  "a chain of them, leaves noise; no mechanism is named"}
+            for entry in result["effects"]:
+                entry["mechanism"] = dict(result["mechanism"])
     return _clean(result)
+
+
+def apply_effects(effects, x, s_interp_function, x0=None):
+    """Simulated curve corrected by a staged answer's ``effects`` (in order).
+
+    Parameters
+    ----------
+    effects : list of dict
+        ``diagnose(...)["effects"]``: each with ``effect`` and ``parameters``.
+    x : array_like
+        Abscissae (x units).
+    s_interp_function : callable
+        s(x) of the simulated curve.
+    x0 : float, optional
+        Reference abscissa (``result["x_range"][0]``); default the smallest x.
+
+    Returns
+    -------
+    numpy.ndarray
+        The corrected curve at ``x`` (y units).
+    """
+    x = np.asarray(x, float)
+    stack = []
+    for entry in effects:
+        name, params = entry["effect"], entry["parameters"]
+        if name not in EFFECTS:
+            raise AnalysisInputError(f"unknown effect {name!r}; catalogue: {', '.join(EFFECTS)}")
+        effect = EFFECTS[name]
+        missing = [p for p in effect.parameters if p not in params]
+        if missing:
+            raise AnalysisInputError(f"effect {name!r} needs parameters {missing}")
+        stack.append((effect, np.array([params[p] for p in effect.parameters], float)))
+    return compose(s_interp_function, stack, float(np.min(x)) if x0 is None else float(x0))(x)
 
 
 # --------------------------------------------------------------------------
 # Command line
 # --------------------------------------------------------------------------
 def summary(result):
-    """Short readable view of a diagnosis (for stdout)."""
-    out = {
-        "effect": result["effect"],
-        "parameters": result["parameters"],
-        "n_points": result["n_points"],
-        "x_range": result["x_range"],
-        "rmse_before": result["rmse_before"],
-        "rmse_after": result["rmse_after"],
-        "r2_before": result["r2_before"],
-        "r2_after": result["r2_after"],
-    }
-    out["durbin_watson_after"] = result["diagnostics_after"]["durbin_watson"]
-    for i, text in enumerate(result["selection"]["warnings"]):
-        out[f"warning {i + 1}"] = text
+    """Short readable view of a diagnosis (for stdout): the stages, the noise model and the verdict."""
+    out = {}
+    if result["effects"]:
+        for i, entry in enumerate(result["effects"]):
+            params = ", ".join(f"{p}={v:.4g}" for p, v in entry["parameters"].items())
+            line = f"{entry['effect']} ({params}) -> rmse {entry['rmse_after']:.4g}"
+            if "mechanism" in entry and result["explained"]:
+                line += f"; mechanism: {entry['mechanism']['name']} (switch {entry['mechanism']['switch']})"
+            out[f"effect {i + 1}"] = line
+    else:
+        out["effects"] = "none"
+    out["n_points"] = result["n_points"]
+    out["x_range"] = result["x_range"]
+    out["rmse_before"] = result["rmse_before"]
+    out["rmse_after"] = result["rmse_after"]
+    out["r2_before"] = result["r2_before"]
+    out["r2_after"] = result["r2_after"]
+    out["noise"] = (f"AR(1): sigma {result['noise_sigma']:.4g}, lag-1 correlation "
+                    f"{result['noise_lag1_autocorrelation']:.3f}")
+    rec = result["records"]
+    out["records"] = (f"{rec['n_dropped_measured']} + {rec['n_dropped_simulated']} rows with NaN dropped "
+                      f"(measured + simulated), {rec['n_merged_measured']} repeated x averaged, "
+                      f"{rec['n_outliers']} outliers set aside, overlap "
+                      f"{100 * rec['overlap']['fraction_of_measured_range']:.3g} % of the measured range")
+    v = result["verdict"]
+    tests = (f"Ljung-Box p {v['ljung_box']['p_value']:.3g}, lack-of-fit dBIC {v['lack_of_fit']['delta_bic']:.1f}, "
+             f"change-point dBIC {v['change_point']['delta_bic']:.1f}, phi at bound {v['phi_at_bound']}")
     if result["selection"]["at_precision"]:
-        out["at_precision"] = (f"the residual (RMSE {result['rmse_before']:.3g}) is below "
-                               f"{result['selection']['precision_floor']:g} of the measured curve's size: rounding, no effect")
+        out["verdict"] = (f"explained: the residual (RMSE {result['rmse_before']:.3g}) is below "
+                          f"{result['selection']['precision_floor']:g} of the measured curve's size: rounding, no effect")
+    elif result["explained"]:
+        out["verdict"] = "explained: what is left is noise (" + tests + ")"
+    else:
+        best = " + ".join(e["effect"] for e in result["effects"]) or "none"
+        out["verdict"] = f"outside the catalogue: best catalogue fit {best}, no mechanism named (" + tests + ")"
     if result["selection"]["ambiguous_with"]:
         out["ambiguous_with"] = result["selection"]["ambiguous_with"]
     if "mechanism" in result:
         out["mechanism"] = result["mechanism"]["name"]
         out["switch"] = result["mechanism"]["switch"]
-    for name, c in result["candidates"].items():
-        params = ", ".join(f"{p}={v:.4g}" for p, v in c["parameters"].items())
-        out[f"dBIC {name}"] = f"{c['delta_bic_vs_none']:9.2f}  rmse={c['rmse']:.4g}  {params}"
+    for stage in result["stages"]:
+        gains = ", ".join(f"{name} {g:.1f}" for name, g in stage["delta_bic"].items())
+        out[f"stage {stage['stage']}"] = f"-> {stage['effect']}  (dBIC over the stage's base: {gains})"
     return out
 
 
 def run(args):
-    """CLI entry: read both curves, diagnose, write JSON, print a summary."""
+    """CLI entry: read both curves, diagnose; print a summary (or the JSON with ``--json``), write ``--out``."""
     from analysis.cli import print_result
 
-    xm, ym = read_columns(args.measured, [args.x, args.y], min_rows=2)
-    xs, ys = read_columns(args.simulated, [args.x, args.y], min_rows=2)
+    out = args.out
+    if isinstance(args.json, str):  # the old form --json OUT.json
+        print(f"warning: 'residual --json FILE' is deprecated and will be removed in the next release; "
+              f"use '--out {args.json}' (and '--json' alone to print JSON)", file=sys.stderr)
+        if out is None:
+            out = args.json
+        args.json = False
+    xm, ym = read_columns(args.measured, [args.x, args.y], min_rows=2, keep_non_finite=True)
+    xs, ys = read_columns(args.simulated, [args.x, args.y], min_rows=2, keep_non_finite=True)
     try:
         result = diagnose(xm, ym, xs, ys, experiment=args.experiment)
     except AnalysisInputError as exc:
         raise AnalysisInputError(f"{args.measured} vs {args.simulated}: {exc}") from None
     result = {"measured": args.measured, "simulated": args.simulated,
               "x_column": args.x, "y_column": args.y, **result}
+    if out:
+        write_json(out, result)
     if args.json:
-        write_json(args.json, result)
-    print_result(summary(result), as_json=False)
+        print_result(result, as_json=True)
+    else:
+        print_result(summary(result), as_json=False)
     return 0
 
 
@@ -876,8 +1633,8 @@ def register_cli(subparsers):
         "residual",
         help="diagnose measured - simulated residual and name the missing effect",
         description="Interpolate the simulated curve onto the measured x over the overlap, "
-                    "fit each catalogue effect (" + ", ".join(EFFECTS) + ") and choose by BIC "
-                    f"(margin {BIC_MARGIN:g}).",
+                    "fit the catalogue effects (" + ", ".join(EFFECTS) + ") in stages under an AR(1) "
+                    f"noise model, choose by BIC (margin {BIC_MARGIN:g}) and say whether what is left is noise.",
     )
     p.add_argument("--measured", required=True, help="measured CSV (header row)")
     p.add_argument("--simulated", required=True, help="simulated CSV (header row)")
@@ -885,6 +1642,8 @@ def register_cli(subparsers):
     p.add_argument("--y", required=True, help="y column, in both files")
     p.add_argument("--experiment", choices=sorted(MECHANISMS),
                    help="name the physical mechanism and model switch of the chosen effect")
-    p.add_argument("--json", metavar="OUT.json", help="write the full result here (atomically)")
+    p.add_argument("--json", nargs="?", const=True, default=False, metavar="OUT.json",
+                   help="print the full result as JSON (the old form --json OUT.json writes it and is deprecated)")
+    p.add_argument("--out", help="also write the full result to this JSON file (whole or not at all)")
     p.set_defaults(func=run)
     return p

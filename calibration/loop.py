@@ -397,9 +397,14 @@ def _stage(model, exp, base, diagnosis, remaining, mask, max_runs, jobs, out_dir
     """
     m = model.ym
     effect = diagnosis["effect"]
+    found = [e["effect"] for e in diagnosis.get("effects", [])] or [effect]
     base_err = _error(m, base["curve"], mask)
-    # the mechanisms the effect points to first, then the experiment's other switches
-    candidates = sorted(remaining, key=lambda name: effect not in SWITCHES[name].signatures)
+    # the mechanisms the staged diagnosis points to first (in the order of its effects), then the others
+    def rank(name):
+        hits = [i for i, e in enumerate(found) if e in SWITCHES[name].signatures]
+        return hits[0] if hits else len(found)
+
+    candidates = sorted(remaining, key=rank)
     # candidates side by side, each one's scan in parallel: RUN_SLOTS keeps the runs to --jobs
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, len(candidates))) as pool:
         tried = list(pool.map(lambda name: calibrate(model, SWITCHES[name], base["curve"], mask, max_runs, tag, jobs,
@@ -419,6 +424,7 @@ def _stage(model, exp, base, diagnosis, remaining, mask, max_runs, jobs, out_dir
     winner = min(usable, key=lambda c: c["bic"]) if usable else None
     chosen = winner if winner and beats_by_margin(winner["bic"], base["bic"]) else None
     return {"effect": effect, "effect_parameters": diagnosis["parameters"],
+            "effects": diagnosis.get("effects", []), "explained": diagnosis.get("explained"),
             "diagnosed_mechanism": diagnosis.get("mechanism"),
             "base": os.path.relpath(base["csv"], model.results), "rmse_before": base_err["rmse"],
             "r2_before": base_err["r2"], "bic_before": base["bic"], "tried": tried, "winner": winner, "chosen": chosen}
@@ -460,8 +466,8 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
             stop = "the residual left is at the measured curve's precision"
             break
         diagnosis = _diagnose(model, exp, base["csv"])
-        if stages and diagnosis["effect"] == "none":  # what the last stage left is noise
-            stop = "the residual left is noise (effect none)"
+        if stages and not diagnosis["effects"] and diagnosis["explained"]:  # what the last stage left is noise
+            stop = "the residual left is noise (no effect, explained)"
             break
         stage_model = Model(exp, results, resolution, measured_csv,
                             tuple(settings) + tuple(SWITCHES[c["switch"]].argument(c["value"]) for c in on))
@@ -496,7 +502,8 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
         "bic_baseline": none_bic, "bic_after": base["bic"], "bic_margin": residual.BIC_MARGIN,
         "candidates": [{k: v for k, v in c.items() if k != "best"} for c in first["tried"]],
         "stages": [{"stage": i + 1, "base": st["base"], "effect": st["effect"],
-                    "effect_parameters": st["effect_parameters"], "rmse_before": st["rmse_before"],
+                    "effect_parameters": st["effect_parameters"], "effects": st["effects"],
+                    "explained": st["explained"], "rmse_before": st["rmse_before"],
                     "r2_before": st["r2_before"], "bic_before": st["bic_before"],
                     "chosen": ({"switch": st["chosen"]["switch"], "value": st["chosen"]["value"],
                                 "at_bound": st["chosen"]["at_bound"], "rmse_after": st["chosen"]["rmse_after"],

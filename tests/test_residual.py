@@ -15,122 +15,33 @@ import numpy as np
 import pytest
 
 from analysis import cli, residual
+from analysis import synthetic as synth
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 # --------------------------------------------------------------------------
-# Shapes (x units, y units as in the column names)
+# Shapes (x units, y units as in the column names): one home, analysis.synthetic
 # --------------------------------------------------------------------------
-def specimen_stress(strain):
-    """Stress (MPa) vs strain: quadratic rise to 5.4 MPa at strain 0.06, then
-    power-law softening sigma/sigma_p = (eps/eps_p)^-1.14; zero at strain <= 0
-    (no load before the platens touch)."""
-    peak, eps_p = 5.4, 0.06
-    u = np.asarray(strain, float) / eps_p
-    rise = peak * (2 * u - u ** 2)
-    soft = peak * np.maximum(u, 1.0) ** -1.14
-    return np.where(u <= 0, 0.0, np.where(u <= 1, rise, soft))
-
-
-def resistance_kN(y_mm):
-    """The paper's simulated fit Q = 2.63 - 13.01 y + 27.26 y^0.75 (kN, y in mm)."""
-    y = np.asarray(y_mm, float)
-    return 2.63 - 13.01 * y + 27.26 * y ** 0.75
-
-
-TRACK_A, TRACK_F = 0.44, 9.55
-
-
-def track_velocity(t):
-    """v = A(-1 - sin(2 pi f t - pi/2)) (m/s, t in s); zero before the load arrives (t < 0)."""
-    t = np.asarray(t, float)
-    v = TRACK_A * (-1 - np.sin(2 * np.pi * TRACK_F * t - np.pi / 2))
-    return np.where(t < 0, 0.0, v)
-
-
-T_END = 3 / TRACK_F  # three cycles, about 0.31 s
+specimen_stress, resistance_kN, track_velocity = synth.specimen_stress, synth.resistance_kN, synth.track_velocity
+T_END = synth.T_END
 
 # curve, measured grid (lo, hi, n), simulated grid (lo, hi, n), noise std (y units)
-SHAPES = {
-    # simulated finer than measured, same start (the loading starts at zero strain)
-    "specimen": (specimen_stress, (0.0, 0.11, 160), (0.0, 0.115, 400), 0.04),
-    # simulated coarser than measured and extending beyond it on both sides
-    "resistance": (resistance_kN, (0.05, 6.0, 120), (0.0, 6.5, 66), 0.3),
-    # simulated falls short of the measured end: only the overlap is used
-    "track": (track_velocity, (0.0, T_END, 300), (0.0, 0.29, 250), 0.01),
-}
+SHAPES = {name: (*synth.SHAPES[name], noise)
+          for name, noise in (("specimen", 0.04), ("resistance", 0.3), ("track", 0.01))}
 
-# Injected effects per shape, each a few times (>= 5x) the noise at its largest.
-#  - drift (a x) vs offset (c): distinguishable because every grid starts at or
-#    near x = 0, so the drift is ~0 where the offset is already full.
-#  - damping on resistance: Q rises almost linearly, so the damping signature
-#    -zeta x Q is close to a drift a x; zeta = 0.05 /mm (26 % at 6 mm) is
-#    needed to separate the two by a clear BIC margin (0.02 /mm is not).
-#    For the same reason the resistance drift is 0.6 kN/mm (3.6 kN at 6 mm):
-#    at 0.3 kN/mm a growing "damping" (zeta < 0) ties with it now and then.
-#  - harmonic phases are 2 rad (at x = 0), so that the 10 % tolerance (0.2 rad)
-#    is about 4 standard errors of the phase, whose error grows with the lever
-#    arm from x = 0 to the data.
-#  - delay on resistance is taken negative (the simulated curve lags by 0.3 mm):
-#    a positive delay needs Q at negative displacement, where the fit formula
-#    y^0.75 is undefined.
-#  - harmonic on track uses 30 Hz, not the signal's own 9.55 Hz: at 9.55 Hz a
-#    harmonic equals a combination of scale/offset/delay of s (not identifiable).
-#    Specimen/resistance frequencies give ~5 cycles over the range.
-EFFECTS = {
-    "specimen": {
-        "offset": {"c": 0.2},
-        "scale": {"k": 0.05},
-        "drift": {"a": 2.0},
-        "delay": {"tau": 0.003},
-        "damping": {"zeta": 1.5},
-        "harmonic": {"amplitude": 0.2, "frequency": 50.0, "phase": 2.0},
-    },
-    "resistance": {
-        "offset": {"c": 1.5},
-        "scale": {"k": 0.08},
-        "drift": {"a": 0.6},
-        "delay": {"tau": -0.3},
-        "damping": {"zeta": 0.05},
-        "harmonic": {"amplitude": 1.5, "frequency": 0.8, "phase": 2.0},
-    },
-    "track": {
-        "offset": {"c": 0.05},
-        "scale": {"k": 0.1},
-        "drift": {"a": 0.2},
-        "delay": {"tau": 0.004},
-        "damping": {"zeta": 1.0},
-        "harmonic": {"amplitude": 0.05, "frequency": 30.0, "phase": 2.0},
-    },
-}
+# Injected effects per shape (analysis.synthetic.EFFECTS says why these sizes).
+EFFECTS = {name: synth.EFFECTS[name] for name in SHAPES}
 
 
 def inject(effect, f, x, p):
     """Measured curve without noise: the analytic shape f with the effect applied."""
     if effect == "none":
         return f(x)
-    if effect == "offset":
-        return f(x) + p["c"]
-    if effect == "scale":
-        return (1 + p["k"]) * f(x)
-    if effect == "drift":
-        return f(x) + p["a"] * x
-    if effect == "delay":
-        return f(x - p["tau"])
-    if effect == "damping":
-        return f(x) * np.exp(-p["zeta"] * (x - x[0]))
-    if effect == "harmonic":
-        return f(x) + p["amplitude"] * np.sin(2 * np.pi * p["frequency"] * x + p["phase"])
-    raise ValueError(effect)
+    return synth.apply_chain([effect], f, x, {effect: p})
 
 
-def uneven_grid(lo, hi, n, rng):
-    """n sorted points from lo to hi, jittered by up to 30 % of the spacing."""
-    x = np.linspace(lo, hi, n)
-    dx = (hi - lo) / (n - 1)
-    x[1:-1] += rng.uniform(-0.3, 0.3, n - 2) * dx
-    return x
+uneven_grid = synth.uneven_grid
 
 
 def synthetic(shape, effect, params, seed):
@@ -206,25 +117,45 @@ def test_at_precision_scales_with_the_curve():
     assert not residual.at_precision(1e-12, [0.0, 0.0]) and residual.at_precision(0.0, [0.0, 0.0])
 
 
-def test_non_finite_input_is_named():
-    xm = np.linspace(0.05, 6.0, 120)
-    ym = resistance_kN(xm)
-    ym[7] = np.nan
-    with pytest.raises(residual.AnalysisInputError, match="y_measured"):
-        residual.diagnose(xm, ym, xm, resistance_kN(xm))
+def test_messy_records_are_cleaned_and_counted():
+    # rows with NaN/inf dropped and counted, x unsorted, a repeated x averaged: the same answer as the clean record
+    xm, ym, xs, ys, noise = synthetic("resistance", "offset", EFFECTS["resistance"]["offset"], seed=61)
+    clean = residual.diagnose(xm, ym, xs, ys)
+    order = np.random.default_rng(0).permutation(len(xm))
+    xm2, ym2 = xm[order].copy(), ym[order].copy()
+    ym2[3], xm2[8] = np.nan, np.inf
+    # a repeated x: the two readings average to the original one
+    xm2 = np.append(xm2, [xm[10], xm[10]])
+    ym2 = np.append(ym2, [ym[10] + 0.05, ym[10] - 0.05])
+    keep = np.ones(len(xm), bool)
+    keep[order[[3, 8]]] = False
+    messy = residual.diagnose(xm2, ym2, np.append(xs, np.nan), np.append(ys, 1.0))
+    rec = messy["records"]
+    assert rec["n_dropped_measured"] == 2 and rec["n_dropped_simulated"] == 1
+    assert rec["n_merged_measured"] == 2  # three rows of x[10] (the original and two repeats) folded into one
+    assert messy["n_points"] == keep.sum()
+    assert messy["effects"][0]["effect"] == clean["effects"][0]["effect"] == "offset"
+    assert messy["parameters"]["c"] == pytest.approx(clean["parameters"]["c"], abs=3 * noise / np.sqrt(len(xm)))
+
+
+def test_mismatched_lengths_are_named():
+    with pytest.raises(residual.AnalysisInputError, match="measured: 5 x values but 4 y values"):
+        residual.diagnose(np.arange(5.0), np.arange(4.0), np.arange(5.0), np.arange(5.0))
 
 
 def test_structure_outside_catalogue_is_flagged():
     # the paper's measured resistance fit against its simulated one: the difference
-    # 5.96 - 4.54 y + 2.75 y^0.75 kN is no single catalogue effect
+    # 5.96 - 4.54 y + 2.75 y^0.75 kN is no catalogue effect, nor a chain of two
     rng = np.random.default_rng(41)
     xm = uneven_grid(0.05, 6.0, 120, rng)
     ym = 8.59 - 17.55 * xm + 30.01 * xm ** 0.75 + rng.normal(0, 0.3, len(xm))
     xs = np.linspace(0.0, 6.5, 66)
     result = residual.diagnose(xm, ym, xs, resistance_kN(xs), experiment="resistance")
-    assert result["diagnostics_after"]["durbin_watson"] < residual.DW_WARNING
-    assert len(result["selection"]["warnings"]) == 1
-    assert result["rmse_after"] > 3 * 0.3
+    assert result["explained"] is False
+    assert len(result["selection"]["warnings"]) == 1 and "outside the catalogue" in result["selection"]["warnings"][0]
+    assert result["mechanism"]["name"] == "unexplained" and result["mechanism"]["switch"] is None
+    assert all(e["mechanism"]["name"] == "unexplained" for e in result["effects"])
+    assert result["rmse_after"] > 1.3 * 0.3
 
 
 def test_overlap_counts_only_measured_points_inside_simulated_range():
@@ -245,9 +176,19 @@ def test_every_candidate_reported_with_its_parameters():
         assert set(cand["parameters"]) == set(residual.EFFECTS[name].parameters)
         assert cand["k"] == len(residual.EFFECTS[name].parameters)
         n = result["n_points"]
-        expected = n * np.log(cand["rss"] / n) + cand["k"] * np.log(n)
-        assert cand["bic"] == pytest.approx(expected)
         assert cand["rmse"] == pytest.approx(np.sqrt(cand["rss"] / n))
+        # the BIC of the whitened residual: recompute it from the candidate's own fit
+        x = np.sort(xm)
+        e = ym[np.argsort(xm)] - residual.apply_effect(name, x, residual.simulated_interpolant(xs, ys),
+                                                       cand["parameters"], x0=result["x_range"][0])
+        phi = cand["noise_lag1_autocorrelation"]
+        u = np.concatenate([[np.sqrt(1 - phi ** 2) * e[0]], e[1:] - phi * e[:-1]])
+        expected = n * np.log(np.dot(u, u) / n) - np.log(1 - phi ** 2) + cand["k"] * np.log(n)
+        assert cand["bic"] == pytest.approx(expected, abs=1e-6)
+        if name == "offset":  # the right fit leaves white noise: little correlation
+            assert abs(phi) < 0.3, (name, phi)
+        elif name == "none":  # an offset left in reads as strongly correlated noise
+            assert phi > 0.5, (name, phi)
 
 
 def test_diagnostics_reflect_the_residual():
@@ -334,7 +275,7 @@ def resistance_files(tmp_path):
 
 def cli_args(measured, simulated, out, *extra, x="displacement_mm", y="resistance_kN"):
     return ["residual", "--measured", measured, "--simulated", simulated,
-            "--x", x, "--y", y, "--json", str(out), *extra]
+            "--x", x, "--y", y, "--out", str(out), *extra]
 
 
 def test_cli_round_trip_with_mechanism(resistance_files, capsys):
