@@ -86,9 +86,23 @@ def test_resistance_positive_growing_and_fitted(smoke_push):
     assert y[-1] >= 3.0
     early, later = q[(y > 0.05) & (y < 0.3)].mean(), q[(y > 0.8) & (y < 1.5)].mean()
     assert early > 0 and later > early, f"Q grows at first ({early:.2f} -> {later:.2f} kN)"
-    for key in ("Q0_kN", "B", "Z", "C", "N", "r2_vs_measured", "rmse_vs_measured_kN", "n_ballast", "n_asphalt",
-                "n_subgrade", "wall_time_s"):
+    for key in ("n_ballast", "n_asphalt", "n_subgrade", "wall_time_s"):
         assert key in summary
+    # the summary's Eq. 1, Q = Q0 - B y^Z + C y^(1/N), written out here: it describes the series as well as
+    # its r2_fit says, and its comparison with the in-situ curve is the one recomputed from the two curves
+    moving = y > 0
+    eq1_q = summary["Q0_kN"] - summary["B"] * y[moving] ** summary["Z"] + summary["C"] * y[moving] ** (1 / summary["N"])
+    ss_res = np.sum((q[moving] - eq1_q) ** 2)
+    ss_tot = np.sum((q[moving] - q[moving].mean()) ** 2)
+    assert summary["r2_fit"] == pytest.approx(1 - ss_res / ss_tot, abs=1e-9)
+    insitu = pd.read_csv(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                      "calibration", "resistance", "insitu_curve.csv"))
+    inside = (insitu["displacement_mm"] >= y[0]) & (insitu["displacement_mm"] <= y[-1])
+    predicted = np.interp(insitu["displacement_mm"][inside], y, q)
+    measured = insitu["resistance_kN"][inside]
+    assert summary["rmse_vs_measured_kN"] == pytest.approx(np.sqrt(np.mean((measured - predicted) ** 2)), rel=1e-9)
+    assert summary["r2_vs_measured"] == pytest.approx(
+        1 - np.sum((measured - predicted) ** 2) / np.sum((measured - measured.mean()) ** 2), rel=1e-9)
     # the push's inertial number from its own parameters: I = v sqrt(rho / p), the sleeper's weight on its base
     params = json.loads((smoke_push["root"] / "resistance" / "r" / "params.json").read_text())
     bed_cal = params["bed_calibration"]
@@ -113,12 +127,9 @@ def test_resistance_is_the_ballasts_push_back_on_the_sleeper_scaled_to_a_whole_s
     assert np.allclose(moving["resistance_kN"], moving["resistance_plane_kN"] + moving["resistance_end_faces_kN"])
 
 
-# Not strict: the outcome depends on the machine. The smoke curve is the stick-slip of a handful of crib
-# contacts, and the last bits of floating point decide it: Eq. 1 fitted it with R2 ~0.1-0.2 on one
-# machine and 0.79 on another (2026-12-16, same build and seed). Issue 3 keeps this target open.
-@pytest.mark.xfail(strict=False, reason="issue 3 target not met on every machine: the smoke resistance curve is "
-                   "stick-slip of a few crib contacts; Eq. 1 fits it with R2 0.1-0.8 depending on the machine")
 def test_resistance_eq1_fits_own_curve(smoke_push):
+    # was xfail (strict=False) on the earlier beds, whose loose cribs made the push a stick-slip of a few
+    # contacts; on the beds prepared as a track (seated sleepers, compacted cribs) it holds
     series = pd.read_csv(smoke_push["root"] / "resistance" / "r" / "series.csv")
     y, q = series["displacement_mm"].to_numpy(), series["resistance_kN"].to_numpy()
     fit = eq1.fit_resistance(y[y > 0], q[y > 0])
