@@ -129,6 +129,8 @@ LJUNG_BOX_LAGS = 20
 # in the corrected curve up to LACK_OF_FIT_S_DEGREE), which must not beat the chosen effects by BIC_MARGIN.
 LACK_OF_FIT_X_DEGREE = 4
 LACK_OF_FIT_S_DEGREE = 3
+# Positions per kind (step, hinge) that the change-point test refits jointly with the chosen effects.
+CHANGE_POINT_STARTS = 2
 # Gross outliers: deviation from the running median of OUTLIER_WINDOW points above OUTLIER_Z
 # local robust standard deviations (over OUTLIER_SCALE_WINDOW points).
 OUTLIER_WINDOW = 7
@@ -1155,7 +1157,7 @@ def lack_of_fit_basis(x, prediction):
     return np.column_stack(cols)
 
 
-def verdict(x, e, prediction, phi, k, scale, weight=None):
+def verdict(x, e, prediction, phi, k, scale, weight=None, change=None):
     """Whether the residual ``e`` left by the chosen effects is explained by its noise model.
 
     Two tests, either of which finds structure:
@@ -1167,8 +1169,8 @@ def verdict(x, e, prediction, phi, k, scale, weight=None):
       on top of the chosen effects) beats them by more than ``BIC_MARGIN`` under the same
       selection rule: the residual has a smooth shape that no catalogue effect is (a
       saturation, a nonlinearity);
-    - **a change point**: a step or a kink at the best place (:func:`change_point`) beats them
-      by the margin (a slip, a re-zeroed or clipping sensor);
+    - **a change point**: a step or a kink at the best place, refitted with them
+      (:func:`change_point`), beats them by the margin (a slip, a re-zeroed or clipping sensor);
     - **the noise model at its bound**: phi at ``PHI_MAX`` means the residual is smoother than
       any noise the model admits (structure the AR(1) is stretched to absorb).
 
@@ -1188,6 +1190,9 @@ def verdict(x, e, prediction, phi, k, scale, weight=None):
         y magnitude for the RSS floor (y units).
     weight : numpy.ndarray, optional
         1 / the noise's relative standard deviation (:func:`noise_profile`); default ones.
+    change : dict, optional
+        The change-point test (:func:`change_point`, which refits the chosen effects); without it, no
+        change-point test is made (``structured`` false).
 
     Returns
     -------
@@ -1204,7 +1209,8 @@ def verdict(x, e, prediction, phi, k, scale, weight=None):
     delta, p = _alternative_gain(e, basis, phi, k, scale, base_bic)
     lof = {"basis": f"Legendre P0-P{LACK_OF_FIT_X_DEGREE} of x, P1-P{LACK_OF_FIT_S_DEGREE} of the corrected curve",
            "k": int(p), "delta_bic": delta, "margin": BIC_MARGIN, "structured": bool(delta > BIC_MARGIN)}
-    change = change_point(x, e, phi, weight, k, scale, base_bic, basis)
+    if change is None:
+        change = {"kind": None, "x": None, "delta_bic": None, "margin": BIC_MARGIN, "structured": False}
     at_bound = bool(abs(phi) >= PHI_MAX - 1e-3)
     return {"explained": not (lb["structured"] or lof["structured"] or change["structured"] or at_bound),
             "ljung_box": lb, "lack_of_fit": lof, "change_point": change, "phi_at_bound": at_bound}
@@ -1224,40 +1230,63 @@ def _alternative_gain(e, basis, phi, k, scale, base_bic):
     return float(base_bic - alt_bic), int(p)
 
 
-def change_point(x, e_weighted, phi, weight, k, scale, base_bic, smooth_basis):
-    """A step H(x - x_c) or a hinge (x - x_c)+ at the best place, with the smooth alternative
-    (``smooth_basis``, :func:`lack_of_fit_basis`) beside it to take up what the chosen effects bent to
-    fit the break: a slip, a re-zeroed or clipping sensor, a change of regime. The position is scanned
-    over the record (the outer ``OUTLIER_WINDOW`` points left out) and counted as a parameter.
-    Structured when it beats the chosen effects by more than ``BIC_MARGIN``.
+def _break_column(kind, xc, x):
+    """A step H(x - xc) or a hinge (x - xc)+ at ``x``."""
+    x = np.asarray(x, float)
+    return (x >= xc).astype(float) if kind == "step" else np.maximum(x - xc, 0.0)
+
+
+def change_point_scan(x, e_weighted, phi, weight, starts=CHANGE_POINT_STARTS):
+    """Where a step or a hinge would take most out of a weighted residual (GLS gain at fixed phi).
+
+    Positions leave out the outer ``OUTLIER_WINDOW`` points. Returns a list of ``(kind, x_c, gain)``, the
+    ``starts`` best positions per kind, best first.
+    """
+    n = len(x)
+    positions = np.arange(OUTLIER_WINDOW, n - OUTLIER_WINDOW)
+    if len(positions) == 0:
+        return []
+    target = whiten(e_weighted, phi)
+    found = []
+    for kind in ("step", "hinge"):
+        xc = x[positions]
+        raw = _break_column(kind, xc[None, :], x[:, None]) * weight[:, None]
+        cols = whiten(raw, phi)
+        norm = np.einsum("ij,ij->j", cols, cols)
+        gain = np.where(norm > 0, (cols.T @ target) ** 2 / np.where(norm > 0, norm, 1.0), 0.0)
+        for j in np.argsort(gain)[::-1][:starts]:
+            found.append((kind, float(xc[j]), float(gain[j])))
+    return sorted(found, key=lambda t: -t[2])
+
+
+def change_point(p, chosen):
+    """A step H(x - x_c) or a hinge (x - x_c)+ added to the chosen effects and refitted jointly with them (a
+    slip, a re-zeroed or clipping sensor, a change of regime): the best of the scan's positions
+    (:func:`change_point_scan`), its position counted as a parameter. Structured when it beats the chosen
+    effects by more than ``BIC_MARGIN``.
 
     Returns
     -------
     dict
         ``kind`` (step or hinge), ``x`` (x units), ``delta_bic``, ``margin``, ``structured``.
     """
-    n = len(x)
-    positions = np.arange(OUTLIER_WINDOW, n - OUTLIER_WINDOW)
     best = {"kind": None, "x": None, "delta_bic": -np.inf}
-    if len(positions) == 0:
-        return {**best, "margin": BIC_MARGIN, "structured": False}
-    ws = whiten(smooth_basis, phi)
-    q, _ = np.linalg.qr(ws)
-    target = whiten(e_weighted, phi)
-    target = target - q @ (q.T @ target)  # the scan sees what the smooth alternative leaves
-    for kind in ("step", "hinge"):
-        xc = x[positions]
-        raw = (x[:, None] >= xc[None, :]).astype(float) if kind == "step" else np.maximum(x[:, None] - xc[None, :], 0.0)
-        raw = raw * weight[:, None]
-        cols = whiten(raw, phi)
-        cols = cols - q @ (q.T @ cols)
-        norm = np.einsum("ij,ij->j", cols, cols)
-        gain = np.where(norm > 1e-12 * np.max(norm), (cols.T @ target) ** 2 / np.maximum(norm, 1e-300), 0.0)
-        j = int(np.argmax(gain))
-        delta, _ = _alternative_gain(e_weighted, np.column_stack([smooth_basis, raw[:, j]]), phi, k + 1, scale,
-                                     base_bic)
+    n = len(p.x)
+    # where to look: the scan under the fitted noise model and under white noise (a smooth break in strongly
+    # correlated noise whitens to a blip the first may place wrongly)
+    starts = {(kind, xc) for phi in {chosen["phi"], 0.0}
+              for kind, xc, _ in change_point_scan(p.x, chosen["e"] * p.weight, phi, p.weight)}
+    for kind, xc in sorted(starts):
+        column = functools.partial(_break_column, kind, xc)
+        effect = Effect(kind, ("h",), lambda x, s_fn, th, x0, column=column: s_fn(x) + th[0] * column(x),
+                        lambda d: [np.zeros(1)], f"m = s + h {kind}(x - {xc:.6g})", units=("y",),
+                        solver=lambda d, column=column: _wls(d, column(d.x)))
+        fit = _fit_on_top(p, chosen["stack"], effect, chosen["phi"])
+        delta = float(chosen["bic"] - fit["bic"] - np.log(n))  # the position is a parameter too
         if delta > best["delta_bic"]:
-            best = {"kind": kind, "x": float(xc[j]), "delta_bic": delta}
+            best = {"kind": kind, "x": xc, "delta_bic": delta}
+    if best["kind"] is None:  # a record too short to place a break
+        return {**best, "delta_bic": None, "margin": BIC_MARGIN, "structured": False}
     return {**best, "margin": BIC_MARGIN, "structured": bool(best["delta_bic"] > BIC_MARGIN)}
 
 
@@ -1286,7 +1315,7 @@ def _select_stages(p, max_stages):
                    "noise_lag1_autocorrelation": base["phi"]}
     rounding = at_precision(base["rmse"], p.m)
     stages, candidates, ambiguous = [], {"none": none_record}, []
-    fits = {}
+    fits, first_fits = {}, {}
     chosen = base
     while not rounding and len(stages) < max_stages:
         taken = {effect.name for effect, _ in chosen["stack"]}
@@ -1309,24 +1338,25 @@ def _select_stages(p, max_stages):
                                      if name != "none"}})
         if len(stages) == 1:
             ambiguous = rivals(candidates, pick)
-        if pick == "none" and not chosen["stack"] and max_stages >= 2:
-            # two effects that cancel in part (an offset and a drift of opposite signs) are each too weak alone:
-            # the pairs, fitted jointly, under the same rule (by increasing k, the margin over nothing)
-            pairs = {"none": {"k": 0, "bic": chosen["bic"]}}
-            for first, second in itertools.combinations(fits, 2):
-                fit = _fit_on_top(p, fits[first]["stack"], EFFECTS[second], fits[first]["phi"])
-                fits[f"{first}+{second}"] = fit
-                pairs[f"{first}+{second}"] = {"k": _n_parameters(fit["stack"]), "bic": fit["bic"]}
-            pick = select(pairs)
-            stages[-1]["pairs_delta_bic"] = {name: float(chosen["bic"] - c["bic"]) for name, c in pairs.items()
-                                             if name != "none"}
-            stages[-1]["effect"] = pick
-            if pick != "none":
-                chosen = fits[pick]
-            break
+        if not stages[1:]:
+            first_fits = fits
         if pick == "none":
             break
         chosen = fits[pick]
+    if not rounding and max_stages >= 2 and len(chosen["stack"]) < 2:
+        # two effects that cancel in part (an offset and a drift of opposite signs) are each too weak alone, and
+        # the effect that best mimics two may leave a second that no longer passes: the pairs, fitted jointly,
+        # replace what the stages found if they beat it by the margin
+        pairs = {}
+        for first, second in itertools.combinations(first_fits, 2):
+            pairs[f"{first}+{second}"] = _fit_on_top(p, first_fits[first]["stack"], EFFECTS[second],
+                                                     first_fits[first]["phi"])
+        best = min(pairs, key=lambda name: pairs[name]["bic"])
+        gain = chosen["bic"] - pairs[best]["bic"]
+        stages.append({"stage": "pairs", "effect": best if gain > BIC_MARGIN else "none",
+                       "delta_bic": {name: float(chosen["bic"] - fit["bic"]) for name, fit in pairs.items()}})
+        if gain > BIC_MARGIN:
+            chosen = pairs[best]
     # Backward: every effect kept must still beat its absence by the margin, the others refitted jointly
     removed = []
     while len(chosen["stack"]) >= 2:
@@ -1443,7 +1473,8 @@ def diagnose(x_measured, y_measured, x_simulated, y_simulated, experiment=None, 
         c["delta_bic_vs_none"] = candidates["none"]["bic"] - c["bic"]
     stack = chosen["stack"]
     e = chosen["e"]
-    check = verdict(x, e, chosen["prediction"], chosen["phi"], _n_parameters(stack), scale, p.weight)
+    check = verdict(x, e, chosen["prediction"], chosen["phi"], _n_parameters(stack), scale, p.weight,
+                    change=change_point(p, chosen))
     if rounding:  # a residual at the data's precision: its last digits' "structure" means nothing
         check["explained"] = True
     phi = chosen["phi"]
@@ -1456,7 +1487,9 @@ def diagnose(x_measured, y_measured, x_simulated, y_simulated, experiment=None, 
         best = " + ".join(effect.name for effect, _ in stack) or "none"
         warnings.append(f"outside the catalogue: the residual left after the best catalogue fit ({best}) is still "
                         f"structured beyond its noise model (Ljung-Box p {check['ljung_box']['p_value']:.2g}, "
-                        f"lack-of-fit BIC gain {check['lack_of_fit']['delta_bic']:.1f}); no mechanism is named")
+                        f"lack-of-fit BIC gain {check['lack_of_fit']['delta_bic']:.1f}, change point "
+                        f"{check['change_point']['kind']} at {check['change_point']['x']}, phi at bound "
+                        f"{check['phi_at_bound']}); no mechanism is named")
     result = {
         "effect": first[0].name if first else "none",
         "parameters": dict(zip(first[0].parameters, map(float, first[1]))) if first else {},
@@ -1578,8 +1611,9 @@ def summary(result):
                       f"{rec['n_outliers']} outliers set aside, overlap "
                       f"{100 * rec['overlap']['fraction_of_measured_range']:.3g} % of the measured range")
     v = result["verdict"]
+    change = v["change_point"]["delta_bic"]
     tests = (f"Ljung-Box p {v['ljung_box']['p_value']:.3g}, lack-of-fit dBIC {v['lack_of_fit']['delta_bic']:.1f}, "
-             f"change-point dBIC {v['change_point']['delta_bic']:.1f}, phi at bound {v['phi_at_bound']}")
+             f"change-point dBIC {'n/a' if change is None else format(change, '.1f')}, phi at bound {v['phi_at_bound']}")
     if result["selection"]["at_precision"]:
         out["verdict"] = (f"explained: the residual (RMSE {result['rmse_before']:.3g}) is below "
                           f"{result['selection']['precision_floor']:g} of the measured curve's size: rounding, no effect")

@@ -151,13 +151,16 @@ def test_the_change_point_finds_a_step():
     rng = np.random.default_rng(2)
     x = np.linspace(0.0, 1.0, 200)
     e = rng.normal(0, 1.0, 200) + 1.5 * (x >= 0.4)
-    basis = residual.lack_of_fit_basis(x, np.sin(3 * x))
-    base = residual.bic_ar1(e, 0, 1.0)[0]
-    step = residual.change_point(x, e, 0.0, np.ones(200), 0, 1.0, base, basis)
-    assert step["structured"] and step["kind"] == "step" and abs(step["x"] - 0.4) <= 0.02
-    white = rng.normal(0, 1.0, 200)
-    none = residual.change_point(x, white, 0.0, np.ones(200), 0, 1.0, residual.bic_ar1(white, 0, 1.0)[0], basis)
-    assert not none["structured"]
+    kind, xc, gain = residual.change_point_scan(x, e, 0.0, np.ones(200))[0]
+    assert kind == "step" and abs(xc - 0.4) <= 0.02 and gain > 50
+    # in a diagnosis: the step is refitted with the chosen effects and found to be outside the catalogue
+    rec = synth.record("load", ("step",), seed=4)
+    result = diagnose(rec)
+    change = result["verdict"]["change_point"]
+    assert change["structured"] and change["kind"] == "step"
+    assert abs(change["x"] - 0.55) <= 0.01  # the step is put at 55 % of the range
+    clean = diagnose(synth.record("load", (), seed=4))
+    assert not clean["verdict"]["change_point"]["structured"]
 
 
 def test_the_noise_model_at_its_bound_is_not_noise():
