@@ -10,10 +10,10 @@ YADE := yade -n -x
 JOBS ?= 2
 # Where the sweeps run: local (yade-batch here) or slurm (a SLURM job array per table; docs/cluster.md).
 ENGINE ?= local
-DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-pytest-xdist
+DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-pytest-xdist python3-venv
 RESULTS := results
 
-.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench residual-survey lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
+.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench residual-survey calibrate-bayes gl-venv lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -35,6 +35,7 @@ help:
 	@echo "make bed-check           the bed's own check (sleepers level and seated, crib, ballast at rest) on the shipped beds"
 	@echo "make calibrate-specimen  recalibrate the specimen bond parameters against the lab curve"
 	@echo "make calibrate-resistance  recalibrate the ballast contact friction against the in-situ resistance curve"
+	@echo "make calibrate-bayes     GrainLearning calibration of EXPERIMENT (specimen) at RESOLUTION (default): results/calibration/<experiment>/ (GL_SAMPLES, GL_ITERATIONS; makes .venv-gl)"
 	@echo "make residual-survey     how often analysis residual answers right on synthetic records (SURVEY_DRAWS per cell, default 200; results/residual_survey.json)"
 	@echo "make bench               speed figures (printed, and written to results/bench.json; BENCH_PARTS=thickness_sweep runs one part)"
 	@echo "make lab-curve           rebuild the reference curves from the paper's published fits"
@@ -60,6 +61,7 @@ deps:
 # module's shared runs stay in one process; the committed smoke bed (tests/fixtures/smoke_bed) is
 # loaded once for every worker (tests/conftest.py). --durations prints where the time went.
 test: deps
+	-@$(MAKE) --no-print-directory gl-venv  # GrainLearning's venv, for its test; the suite says so if it cannot be made
 	YADE_REQUIRED=1 $(PY) -m pytest -q -n $(JOBS) --dist loadscope --durations=15 tests
 
 # make study runs its steps side by side on one pool of JOBS model slots (lib/slots.py): every yade run of
@@ -301,6 +303,23 @@ loads:
 # BENCH_PARTS picks some of lib.bench's parts (e.g. make bench BENCH_PARTS=thickness_sweep); unset, all of them
 bench: deps shipped-beds
 	$(PY) -m lib.bench --results $(RESULTS) $(if $(BENCH_PARTS),--parts $(BENCH_PARTS))
+
+# GrainLearning (the DEM community's Bayesian calibration) in its own venv, with the system site packages so that
+# Debian's numpy, scipy and pandas are used (calibration/grainlearning.py; its version: calibration/grainlearning-requirements.txt)
+GL_VENV := .venv-gl
+EXPERIMENT ?= specimen
+RESOLUTION ?= default
+GL_SAMPLES ?= 10
+GL_ITERATIONS ?= 3
+gl-venv: $(GL_VENV)/.made
+$(GL_VENV)/.made: calibration/grainlearning-requirements.txt
+	rm -rf $(GL_VENV)
+	$(PY) -m venv --system-site-packages $(GL_VENV)
+	$(GL_VENV)/bin/pip install -q -r calibration/grainlearning-requirements.txt
+	touch $@
+calibrate-bayes: deps gl-venv
+	$(GL_VENV)/bin/python -m calibration.grainlearning --experiment $(EXPERIMENT) --resolution $(RESOLUTION) \
+	    --samples $(GL_SAMPLES) --iterations $(GL_ITERATIONS) --jobs $(JOBS) --results $(RESULTS)
 
 # The residual analysis on records of known content: noise alone, one or two catalogue effects, an effect
 # outside the catalogue, each under white, AR(1), heteroscedastic and outlier-ridden noise (docs/loop.md)

@@ -14,6 +14,14 @@ import sys
 from lib import results
 
 
+# Columns a yade-batch table may hold that are no model parameter: GrainLearning's table (grainlearning.tools.
+# write_to_table) writes ``!OMP_NUM_THREADS description key`` before its parameters. YADE itself takes
+# ``description`` and ``!``-columns; ``key`` (GrainLearning's sample index) is declared here so that a table
+# holding it passes YADE's unknown-column check, which stays on for every other name. Recorded in
+# params.json, used by nothing.
+BOOKKEEPING = {"key": -1}
+
+
 class ParameterError(ValueError):
     """A parameter has a bad value; the message names the parameter."""
 

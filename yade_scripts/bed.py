@@ -25,6 +25,8 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0]))))
 
+from lib.params import BOOKKEEPING  # noqa: E402 (needs the sys.path line above)
+
 readParamsFromTable(
     noTableOk=True,
     resolution="default",  # smoke | default | paper
@@ -45,6 +47,7 @@ readParamsFromTable(
     enforce_check=False,  # True: a bed that misses the bed check's bounds (analysis/bed_check.py) fails the run (exit 4);
     # off by default while the shipped beds miss the base-contact bound (docs/bed.md): reported in bed.json
     dry_run=False,  # only print (JSON) which cached bed file these parameters need and whether it is there
+    **BOOKKEEPING,  # yade-batch / GrainLearning bookkeeping columns (lib/params.py)
 )
 from yade.params import table
 

@@ -17,9 +17,12 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0]))))
 
+from lib.params import BOOKKEEPING  # noqa: E402 (needs the sys.path line above)
+
 readParamsFromTable(
     noTableOk=True,
     bed_file="",  # a saved bed (.yade.gz) with its description (.yade.gz.json) beside it
+    **BOOKKEEPING,  # yade-batch / GrainLearning bookkeeping columns (lib/params.py)
 )
 from yade.params import table
 

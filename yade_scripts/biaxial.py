@@ -40,6 +40,8 @@ import time
 # yade -x runs the script with sys.argv[0] = its path (__file__ is yade's own).
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0]))))
 
+from lib.params import BOOKKEEPING  # noqa: E402 (needs the sys.path line above)
+
 readParamsFromTable(
     noTableOk=True,
     resolution="default",  # smoke (~80 clumps) | default (~400 clumps): the sample's width, lib/biaxial.py
@@ -71,6 +73,7 @@ readParamsFromTable(
     experiment="biaxial",  # results/<experiment>/<run>
     results_dir="results",
     run_name="",  # default: the batch description, else <resolution>-<kPa>kPa-rr<eta>-seed<seed>
+    **BOOKKEEPING,  # yade-batch / GrainLearning bookkeeping columns (lib/params.py)
 )
 from yade.params import table
 

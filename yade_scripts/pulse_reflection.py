@@ -60,6 +60,8 @@ import time
 # yade -x runs the script with sys.argv[0] = its path (__file__ is yade's own).
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0]))))
 
+from lib.params import BOOKKEEPING  # noqa: E402 (needs the sys.path line above)
+
 readParamsFromTable(
     noTableOk=True,
     nx=8,  # spheres across the column
@@ -78,6 +80,7 @@ readParamsFromTable(
     dt_safety=0.5,  # timestep / critical timestep
     sample_steps=2,  # steps between kinetic-energy samples
     out_json="results/pulse_reflection/summary.json",  # result file (relative: to the repository root)
+    **BOOKKEEPING,  # yade-batch / GrainLearning bookkeeping columns (lib/params.py)
 )
 from yade.params import table
 

@@ -34,6 +34,8 @@ import time
 # yade -x runs the script with sys.argv[0] = its path (__file__ is yade's own).
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0]))))
 
+from lib.params import BOOKKEEPING  # noqa: E402 (needs the sys.path line above)
+
 readParamsFromTable(
     noTableOk=True,
     resolution="default",  # smoke | default | paper (particle counts: see lib/specimen.py)
@@ -55,9 +57,14 @@ readParamsFromTable(
     sample_strain=2.5e-4,  # strain between samples in series.csv
     calibration="calibration/specimen/parameters.json",  # calibrated micro-parameters
     calibration_overrides={},  # {name: value} on top of the calibration file (calibration drivers, sensitivity studies)
+    stiffness_strength_factor=1.0,  # x every modulus and bond strength of the calibration file (knob, lib/knobs.py)
+    bond_ductility=0.0,  # bonds' plastic opening before breaking (ratio); 0 = the calibration file's (knob)
+    observations="",  # '' | 'grainlearning': also write <run>_sim.txt / _param.txt on the lab curve's strains
+    obs_dir="",  # folder for the observation files (observations='grainlearning')
     results_dir="results",
     run_name="",  # default: the batch description, else <resolution>-seed<seed>
     bench_bare_steps=0,  # > 0: time this many steps of the bare loop (no sampling), print JSON, write nothing
+    **BOOKKEEPING,  # yade-batch / GrainLearning bookkeeping columns (lib/params.py)
 )
 from yade.params import table
 
@@ -67,7 +74,7 @@ import pandas as pd
 from analysis import stress_strain
 from analysis.figures import specimen_figure
 from lib import params as lp
-from lib import monitors, results, runner, slots
+from lib import knobs, monitors, observations, results, runner, slots
 from lib.bonds import intact_bonds
 from lib import specimen as spec
 from lib.gradation import check_gradation
@@ -78,7 +85,12 @@ def validate(p):
     lp.integer(p, "seed", minimum=0)
     lp.integer(p, "n_shapes", minimum=1)
     lp.integer(p, "bench_bare_steps", minimum=0)
-    lp.positive(p, "strain_rate", "max_strain", "bond_range", "dt_safety", "sample_strain")
+    lp.positive(p, "strain_rate", "max_strain", "bond_range", "dt_safety", "sample_strain", "stiffness_strength_factor")
+    lp.non_negative(p, "bond_ductility")
+    try:
+        observations.check(p["observations"], p["obs_dir"])
+    except observations.ObservationError as exc:
+        raise lp.ParameterError(str(exc)) from None
     lp.stable_step(p, "dt_safety", lp.STEPPER_SAFETY_MAX, "YADE's stepper's safety coefficient")
     lp.require(p["density_scaling"] == 0 or p["density_scaling"] >= 1.0, "density_scaling",
                f"must be 0 (the resolution's) or >= 1 (1 = none), got {p['density_scaling']}")
@@ -88,7 +100,7 @@ def validate(p):
     lp.require(p["local_damping"] < 1.0, "local_damping", f"must be < 1, got {p['local_damping']}")
     check_gradation(p["gradation_sieves_mm"], p["gradation_passing_pct"], name="gradation_passing_pct")
     cal = lp.load_calibration(p["calibration"], "calibration", results.repo_root(), p["calibration_overrides"])
-    return cal
+    return knobs.apply_specimen(cal, p["stiffness_strength_factor"], p["bond_ductility"])
 
 
 try:
@@ -136,6 +148,8 @@ if p["bench_bare_steps"]:
     sys.exit(0)
 lab = pd.read_csv(os.path.join(results.repo_root(), "calibration/specimen/lab_curve.csv"))
 lab_peak_strain = float(lab["strain"][lab["stress_MPa"].idxmax()])
+# with observations for a calibration tool the run goes on until it covers the lab curve's strains
+obs_end_strain = float(lab["strain"].max()) if p["observations"] else 0.0
 peak = {"stress": 0.0, "strain": 0.0}
 
 
@@ -162,7 +176,8 @@ def finished(rows):
     row = rows[-1]
     if row["strain"] > p["max_strain"]:
         raise runner.BlowUp(f"no softening to {p['stop_fraction']:.0%} of the peak by strain {p['max_strain']}")
-    return peak["stress"] > 0 and row["strain"] > peak["strain"] and row["stress_MPa"] < p["stop_fraction"] * peak["stress"]
+    return (peak["stress"] > 0 and row["strain"] > peak["strain"] and row["stress_MPa"] < p["stop_fraction"] * peak["stress"]
+            and row["strain"] >= obs_end_strain)
 
 
 def progress_of(row):
@@ -229,6 +244,18 @@ with results.RunFolder(p["results_dir"], "specimen", run_name) as out:
         "sample_steps_at_end": sample_steps()}, "provenance": results.provenance()})
     out.write_json("summary.json", summary)
     specimen_figure(series, lab, fit, out.file("specimen.png"), title=f"specimen {run_name}")
+if p["observations"]:  # after the results: a run that failed before here writes none
+    grid = observations.reference_rows(lab, ["stress_MPa"])["strain"]
+    try:
+        observations.write_grainlearning(
+            p["obs_dir"], run_name, "strain", grid,
+            # at zero strain the platens have not moved: zero stress (the first sample is a step later)
+            {"stress_MPa": observations.on_grid(np.r_[0.0, series["strain"]], np.r_[0.0, series["stress_MPa"]],
+                                                grid)},
+            {name: p[name] for name in knobs.SPECIMEN_DEFAULTS})
+    except (observations.ObservationError, OSError) as exc:
+        print(f"specimen: cannot write the observations: {exc}", file=sys.stderr)
+        sys.exit(3)
 print(f"specimen: peak {fit['peak_stress_MPa']:.3f} MPa at strain {fit['strain_at_peak']:.4f}; "
       f"R2 vs lab {versus_lab['r2_pre_peak']:.3f} / {versus_lab['r2_post_peak']:.3f}; "
       f"{O.iter} steps in {summary['wall_time_s']:.1f} s -> {out.final}")

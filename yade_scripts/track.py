@@ -84,6 +84,8 @@ import time
 # yade -x runs the script with sys.argv[0] = its path (__file__ is yade's own).
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0]))))
 
+from lib.params import BOOKKEEPING  # noqa: E402 (needs the sys.path line above)
+
 readParamsFromTable(
     noTableOk=True,
     resolution="default",  # smoke | default | paper (see lib/bed.py)
@@ -113,6 +115,7 @@ readParamsFromTable(
     results_dir="results",
     experiment="track",  # results/<experiment>/<run>
     run_name="",  # default: the batch description, else <resolution>-t<cm>-<load>-seed<seed>
+    **BOOKKEEPING,  # yade-batch / GrainLearning bookkeeping columns (lib/params.py)
 )
 from yade.params import table
 

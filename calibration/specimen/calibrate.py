@@ -35,10 +35,9 @@ sys.path.insert(0, ROOT)
 
 from analysis import io, stress_strain  # noqa: E402
 from calibration.specimen import lab_curve  # noqa: E402
-from lib import sweep  # noqa: E402
+from lib import knobs, sweep  # noqa: E402
 
-MODULI = ("mortar_young_Pa", "aggregate_young_Pa", "platen_young_Pa")
-STRENGTHS = ("mortar_bond_normal_Pa", "mortar_bond_shear_Pa", "film_bond_normal_Pa", "film_bond_shear_Pa")
+MODULI, STRENGTHS = knobs.SPECIMEN_MODULI, knobs.SPECIMEN_STRENGTHS
 PARAMETERS = os.path.join(HERE, "parameters.json")
 
 

@@ -1,0 +1,39 @@
+"""Calibration knobs: flat numeric script parameters that act on an experiment's calibration file.
+
+A calibration driver (``make calibrate-specimen``, GrainLearning through ``calibration/grainlearning.py``)
+varies a few numbers; these are script parameters with a neutral default, so that a yade-batch table can
+hold one numeric column per knob and params.json records them beside the calibration values they produced.
+No YADE here: the calibration drivers import it too.
+
+Specimen (``yade_scripts/specimen.py``):
+
+``stiffness_strength_factor``
+    x every contact modulus and bond strength of the calibration file (1 = as calibrated). In a
+    quasi-static bonded-particle model the whole stress-strain curve scales with it: forces do,
+    displacements do not.
+``bond_ductility``
+    the bonds' plastic opening before they break, as a ratio (``lib/bonds.py``); 0 = the file's value.
+"""
+SPECIMEN_MODULI = ("mortar_young_Pa", "aggregate_young_Pa", "platen_young_Pa")
+SPECIMEN_STRENGTHS = ("mortar_bond_normal_Pa", "mortar_bond_shear_Pa", "film_bond_normal_Pa", "film_bond_shear_Pa")
+SPECIMEN_DEFAULTS = {"stiffness_strength_factor": 1.0, "bond_ductility": 0.0}
+
+
+def apply_specimen(calibration, stiffness_strength_factor, bond_ductility):
+    """The specimen's calibration values with its knobs applied (a new dict; the input is left alone).
+
+    Parameters
+    ----------
+    calibration : dict
+        Values of ``calibration/specimen/parameters.json`` (moduli and strengths in Pa).
+    stiffness_strength_factor : float
+        Common factor on ``SPECIMEN_MODULI`` and ``SPECIMEN_STRENGTHS`` (dimensionless, > 0).
+    bond_ductility : float
+        Replaces ``bond_ductility`` when > 0 (ratio); 0 keeps the file's.
+    """
+    out = dict(calibration)
+    for name in SPECIMEN_MODULI + SPECIMEN_STRENGTHS:
+        out[name] = calibration[name] * stiffness_strength_factor
+    if bond_ductility > 0:
+        out["bond_ductility"] = bond_ductility
+    return out

@@ -1,0 +1,103 @@
+"""Observations for an external calibration tool: the run's curve on the reference's grid, in its format.
+
+GrainLearning (``observations='grainlearning'``) reads, per sample, ``<description>_sim.txt`` (a ``# ``
+header of the control and observed column names, then one row per control value) and
+``<description>_param.txt`` (the header of the parameter names, one row of their values), both
+space-separated, in the folder it names (``obs_dir``). They are written only by a run that finished (a
+failed run writes none) and whole: both files are written under temporary names and renamed at the end.
+No YADE and no grainlearning import here: yade runs Debian's interpreter, not GrainLearning's venv.
+"""
+import os
+
+import numpy as np
+
+KINDS = ("", "grainlearning")
+
+
+class ObservationError(ValueError):
+    """A bad observations setting; the message names the parameter."""
+
+
+def check(kind, obs_dir):
+    """Refuse, before the run, an unknown kind or an ``obs_dir`` that cannot be written."""
+    if kind not in KINDS:
+        raise ObservationError(f"parameter 'observations': must be one of {KINDS}, got {kind!r}")
+    if not kind:
+        return
+    if not isinstance(obs_dir, str) or not obs_dir:
+        raise ObservationError("parameter 'obs_dir': name the folder the observation files go to")
+    if not os.path.isdir(obs_dir) or not os.access(obs_dir, os.W_OK | os.X_OK):
+        raise ObservationError(f"parameter 'obs_dir': {obs_dir} is not a writable folder")
+
+
+def reference_rows(frame, observed):
+    """The rows of a reference curve (a pandas frame) that a calibration tool compares with: those whose
+    observed values are all non-zero. GrainLearning scales each point's error by its observed value, so a
+    zero (the specimen's unloaded start) would have zero variance and make its covariance singular. The
+    scripts' observations and the reference file both take their grid from here."""
+    return frame[(frame[list(observed)] != 0).all(axis=1)]
+
+
+def on_grid(x_run, y_run, x_grid):
+    """The run's curve at the reference's abscissae (linear interpolation; the run must cover the grid).
+
+    Raises ObservationError naming the first grid point beyond the run: the scripts run on until the
+    grid is covered, so a run that does not cover it has not finished.
+    """
+    x_run, y_run, x_grid = (np.asarray(v, float) for v in (x_run, y_run, x_grid))
+    if x_grid.min() < x_run.min() - 1e-12 or x_grid.max() > x_run.max() + 1e-12:
+        raise ObservationError(f"the run covers x {x_run.min():.6g} to {x_run.max():.6g}, the reference grid "
+                               f"{x_grid.min():.6g} to {x_grid.max():.6g}")
+    order = np.argsort(x_run, kind="stable")
+    return np.interp(x_grid, x_run[order], y_run[order])
+
+
+def _write_table(path, names, rows):
+    with open(path, "w") as stream:
+        stream.write("# " + " ".join(names) + "\n")
+        for row in rows:
+            stream.write(" ".join(f"{float(v):.12g}" for v in row) + "\n")
+
+
+def write_grainlearning(obs_dir, description, control_name, control, observed, parameters):
+    """Write ``<description>_sim.txt`` and ``<description>_param.txt`` into ``obs_dir``.
+
+    Parameters
+    ----------
+    obs_dir : str
+        Folder (exists).
+    description : str
+        The sample's yade-batch description (GrainLearning's ``<sim_name>_Iter<i>_Sample<j>``).
+    control_name : str
+        Name of the control column (e.g. ``strain``).
+    control : array_like
+        The reference's control values.
+    observed : dict
+        {column name: values on ``control``} (units in the names, e.g. ``stress_MPa``).
+    parameters : dict
+        {parameter name: value} of this sample.
+
+    Returns
+    -------
+    tuple of str
+        The two paths.
+    """
+    names = [control_name] + list(observed)
+    columns = [np.asarray(control, float)] + [np.asarray(observed[k], float) for k in observed]
+    if any(len(c) != len(columns[0]) for c in columns):
+        raise ObservationError("observed columns differ in length from the control column")
+    if not all(np.all(np.isfinite(c)) for c in columns):
+        raise ObservationError("observed values hold NaN or infinite values")
+    sim = os.path.join(obs_dir, f"{description}_sim.txt")
+    par = os.path.join(obs_dir, f"{description}_param.txt")
+    tmp_sim, tmp_par = f"{sim}.tmp-{os.getpid()}", f"{par}.tmp-{os.getpid()}"
+    try:
+        _write_table(tmp_sim, names, np.column_stack(columns))
+        _write_table(tmp_par, list(parameters), [[parameters[k] for k in parameters]])
+        os.replace(tmp_par, par)
+        os.replace(tmp_sim, sim)
+    finally:
+        for path in (tmp_sim, tmp_par):
+            if os.path.exists(path):
+                os.unlink(path)
+    return sim, par

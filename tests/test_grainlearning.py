@@ -1,0 +1,157 @@
+"""GrainLearning drives the specimen (calibration/grainlearning.py, lib/knobs.py, lib/observations.py).
+
+Without GrainLearning: the knobs, the observation files, the reference file, and the callback running a
+table of GrainLearning's layout through the sweep runner (a failed row fails it and writes no
+observations). With GrainLearning's venv (make gl-venv, which make test tries first): the docs' script
+calibrates the specimen at smoke resolution.
+"""
+import json
+import os
+import subprocess
+import types
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from calibration import grainlearning as gl
+from conftest import ROOT, requires_yade, run_yade
+from lib import knobs, observations
+
+SPECIMEN = gl.CONTRACTS["specimen"]
+GL_PYTHON = os.path.join(ROOT, ".venv-gl", "bin", "python")
+
+
+def read_gl(path):
+    """A GrainLearning text file as GrainLearning reads it: a '# ' header, space-separated numbers."""
+    with open(path) as stream:
+        header = stream.readline()
+    assert header.startswith("# ")
+    return dict(zip(header[2:].split(), np.genfromtxt(path, ndmin=2).T))
+
+
+def test_the_specimen_knobs_scale_the_calibration_file():
+    cal = json.load(open(os.path.join(ROOT, "calibration", "specimen", "parameters.json")))
+    cal = {k: v for k, v in cal.items() if not k.startswith("_")}
+    out = knobs.apply_specimen(cal, 1.25, 0.0)
+    for name in knobs.SPECIMEN_MODULI + knobs.SPECIMEN_STRENGTHS:
+        assert out[name] == pytest.approx(1.25 * cal[name], rel=1e-12)
+    untouched = set(cal) - set(knobs.SPECIMEN_MODULI + knobs.SPECIMEN_STRENGTHS)
+    assert {k: out[k] for k in untouched} == {k: cal[k] for k in untouched}  # ductility 0: the file's
+    assert knobs.apply_specimen(cal, 1.0, 0.3)["bond_ductility"] == 0.3
+    assert cal == {k: v for k, v in json.load(open(os.path.join(ROOT, "calibration", "specimen",
+                                                                 "parameters.json"))).items() if not k.startswith("_")}
+
+
+def test_observation_files_in_grainlearnings_format(tmp_path):
+    grid = np.array([0.001, 0.01, 0.02])
+    y = observations.on_grid([0.0, 0.015, 0.03], [0.0, 3.0, 1.5], grid)
+    np.testing.assert_allclose(y, [0.2, 2.0, 2.5])  # linear between the run's samples
+    sim, par = observations.write_grainlearning(str(tmp_path), "specimen_Iter0_Sample1", "strain", grid,
+                                                {"stress_MPa": y}, {"stiffness_strength_factor": 1.1, "bond_ductility": 0.2})
+    data = read_gl(sim)
+    np.testing.assert_allclose(data["strain"], grid)
+    np.testing.assert_allclose(data["stress_MPa"], y)
+    params = read_gl(par)
+    assert params["stiffness_strength_factor"][0] == 1.1 and params["bond_ductility"][0] == 0.2
+    assert sorted(os.listdir(tmp_path)) == ["specimen_Iter0_Sample1_param.txt", "specimen_Iter0_Sample1_sim.txt"]
+
+
+def test_bad_observations_write_nothing(tmp_path):
+    with pytest.raises(observations.ObservationError, match="NaN"):
+        observations.write_grainlearning(str(tmp_path), "s", "strain", [0.1, 0.2], {"stress_MPa": [1.0, np.nan]}, {"a": 1})
+    assert os.listdir(tmp_path) == []
+    with pytest.raises(observations.ObservationError, match="covers x 0 to 0.02"):
+        observations.on_grid([0.0, 0.02], [0.0, 1.0], [0.01, 0.03])  # a run short of the grid
+    with pytest.raises(observations.ObservationError, match="observations"):
+        observations.check("grainlarning", str(tmp_path))
+    with pytest.raises(observations.ObservationError, match="obs_dir"):
+        observations.check("grainlearning", "")
+    with pytest.raises(observations.ObservationError, match="not a writable folder"):
+        observations.check("grainlearning", str(tmp_path / "absent"))
+    observations.check("", "")  # none asked: nothing to check
+
+
+def test_the_reference_file_is_the_lab_curve_without_its_unloaded_start(tmp_path):
+    path = gl.reference_file(SPECIMEN, str(tmp_path))
+    ref = read_gl(path)
+    lab = pd.read_csv(os.path.join(ROOT, SPECIMEN.reference))
+    loaded = lab[lab["stress_MPa"] != 0]
+    assert len(loaded) == len(lab) - 1  # only the zero-stress start is left out
+    np.testing.assert_allclose(ref["strain"], loaded["strain"])
+    np.testing.assert_allclose(ref["stress_MPa"], loaded["stress_MPa"])
+    system = SPECIMEN.system(str(tmp_path), 6)
+    assert system["param_names"] == ["stiffness_strength_factor", "bond_ductility"]
+    assert all(lo < hi for lo, hi in zip(system["param_min"], system["param_max"]))
+    assert system["ctrl_name"] == "strain" and system["obs_names"] == ["stress_MPa"]
+    with pytest.raises(SystemExit, match="no observation writer"):
+        gl.contract("track")
+    with pytest.raises(SystemExit, match="unknown experiment"):
+        gl.contract("triaxial")
+
+
+def _gl_table(path, rows):
+    """A table as grainlearning.tools.write_to_table writes it: !OMP_NUM_THREADS description key, then the knobs."""
+    with open(path, "w") as stream:
+        stream.write("!OMP_NUM_THREADS description key stiffness_strength_factor bond_ductility \n")
+        for j, (k, d) in enumerate(rows):
+            stream.write(f" 1 specimen_Iter0_Sample{j} {j:9d} {k:20.10e} {d:20.10e} \n")
+    return str(path)
+
+
+@requires_yade
+def test_a_grainlearning_table_runs_through_the_sweep_and_a_failed_row_fails(tmp_path):
+    # GrainLearning's layout (key column included) through the callback; max_strain=0.001 makes every row fail
+    # ("no softening by strain 0.001") after a few hundred steps: the callback raises and no observations are written
+    obs = tmp_path / "iter0"
+    obs.mkdir()
+    table = _gl_table(tmp_path / "specimen_Iter0_Samples.txt", [(1.0, 0.2)])
+    calib = types.SimpleNamespace(system=types.SimpleNamespace(param_data_file=table, sim_data_sub_dir=str(obs)))
+    run = gl.callback(SPECIMEN, "smoke", str(tmp_path / "results"), jobs=1, extra=("max_strain=0.001",))
+    with pytest.raises(RuntimeError, match="1 sample\\(s\\) failed: specimen_Iter0_Sample0"):
+        run(calib)
+    assert os.listdir(obs) == []
+
+
+@requires_yade
+@pytest.mark.parametrize("args, message", [
+    (("observations='grainlarning'",), "observations"),
+    (("observations='grainlearning'",), "obs_dir"),
+    (("stiffness_strength_factor=0",), "stiffness_strength_factor"),
+    (("bond_ductility=-0.1",), "bond_ductility"),
+    (("key='a'",), "key"),
+])
+def test_the_specimen_refuses_bad_calibration_settings_before_the_run(tmp_path, args, message):
+    out = run_yade("yade_scripts/specimen.py", "resolution='smoke'", f"results_dir={str(tmp_path)!r}", *args, timeout=120)
+    assert out.returncode == 2, out.stderr[-2000:]
+    assert message in out.stderr
+    assert not (tmp_path / "specimen").exists()
+
+
+def _venv_has_grainlearning():
+    if not os.path.exists(GL_PYTHON):
+        return False
+    return subprocess.run([GL_PYTHON, "-c", "import grainlearning"], capture_output=True).returncode == 0
+
+
+@requires_yade
+@pytest.mark.skipif(not _venv_has_grainlearning(), reason="GrainLearning's venv (.venv-gl) could not be made: "
+                                                          "make gl-venv needs the PyPI registry")
+def test_the_docs_script_calibrates_the_specimen_with_grainlearning(tmp_path):
+    script = os.path.join(ROOT, "docs", "grainlearning_specimen.py")
+    assert sum(1 for _ in open(script)) <= 25
+    proc = subprocess.run([GL_PYTHON, script, str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=1200)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    posterior = eval(proc.stdout.strip().splitlines()[-1])  # the script prints the posterior's dict
+    for name, q in zip(("stiffness_strength_factor", "bond_ductility"), SPECIMEN.parameters):
+        assert q.low <= posterior[name]["mean"] <= q.high and posterior[name]["sd"] >= 0
+    sims = tmp_path / "calibration" / "specimen-docs" / "sim_data" / "iter0"
+    assert len(list(sims.glob("specimen_Iter0_Sample*_sim.txt"))) == 4
+    # each sample's run recorded its key and knobs, and ran on the calibration scaled by them
+    for j in range(4):
+        params = json.loads((tmp_path / "specimen" / f"specimen_Iter0_Sample{j}" / "params.json").read_text())
+        p, cal = params["parameters"], params["calibration"]
+        assert p["key"] == j
+        base = json.load(open(os.path.join(ROOT, "calibration", "specimen", "parameters.json")))
+        assert cal["mortar_young_Pa"] == pytest.approx(p["stiffness_strength_factor"] * base["mortar_young_Pa"])
+        assert cal["bond_ductility"] == pytest.approx(p["bond_ductility"])
