@@ -298,6 +298,42 @@ def _score(m, curve, mask):
 FREE_STEPS = 5  # Gauss-Newton steps of a candidate added to the base run without rerunning the model
 
 
+PINNED_FRACTION = 0.2  # a parameter is pinned by the data when its SD is below this share of its range (in u)
+
+
+def parameter_uncertainty(switch, m, mask, best, runs):
+    """Standard deviation of a calibrated switch parameter from the Gauss-Newton Jacobian.
+
+    sd_u = sqrt(s^2 / (J . J)) at the best run, with J the secant dm/du through the two runs nearest it
+    (u: the switch's search variable, 1/value for an inverse switch) and s^2 the residual variance
+    RSS / (n - 1), inflated by (1 + phi) / (1 - phi) for the residual's AR(1) correlation phi
+    (``analysis.residual.ar1_fit``): a smooth residual holds fewer independent points than n. SD in the
+    parameter's unit through du/dvalue at the best. ``pinned``: sd_u below ``PINNED_FRACTION`` of the
+    searched u range. None where two distinct runs are not there to give J, or J is zero.
+    """
+    others = sorted((r for r in runs if r is not best and r["u"] != best["u"]), key=lambda r: abs(r["u"] - best["u"]))
+    if not others:
+        return None
+    near = others[0]
+    both = mask & np.isfinite(near["curve"]) & np.isfinite(best["curve"])
+    n = int(both.sum())
+    jac = (near["curve"] - best["curve"])[both] / (near["u"] - best["u"])
+    if n < 3 or not np.any(jac):
+        return None
+    e = (m - best["curve"])[both]
+    phi = residual.ar1_fit(e)[0]
+    variance = float(np.dot(e, e)) / (n - 1) * (1 + phi) / (1 - phi)
+    sd_u = float(np.sqrt(variance / np.dot(jac, jac)))
+    u = best["u"]
+    h = max(abs(u), 1e-12) * 1e-6
+    dvalue_du = (switch.from_u(u + h) - switch.from_u(u - h)) / (2 * h) if u - h != 0 and u + h != 0 else 1.0
+    lo_u, hi_u = switch.u_bounds()
+    return {"sd": abs(dvalue_du) * sd_u, "sd_u": sd_u, "unit": switch.unit, "residual_lag1": phi, "n_points": n,
+            "pinned": bool(sd_u < PINNED_FRACTION * abs(hi_u - lo_u)),
+            "method": "Gauss-Newton: secant Jacobian through the best run and its nearest, residual variance "
+                      "RSS/(n-1) x (1+phi)/(1-phi)"}
+
+
 def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1, baseline_value=0.0, base_csv=None, out_dir=None):
     """Calibrate one switch on the model; returns its runs and the best one.
 
@@ -371,6 +407,7 @@ def calibrate(model, switch, s0, mask, max_runs, tag, jobs=1, baseline_value=0.0
     lo, hi = switch.bounds
     at_bound = bool(np.isclose(best["value"], lo, rtol=1e-3) or np.isclose(best["value"], hi, rtol=1e-3))
     return {**summary, "value": best["value"], "at_bound": at_bound, "best": best,
+            "uncertainty": parameter_uncertainty(switch, m, mask, best, runs),
             "runs": [{"value": r["value"], **_error(m, r["curve"], mask), "series": r.get("series", "baseline")}
                      for r in runs]}
 
@@ -495,6 +532,7 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
         "switch": on[0]["switch"] if on else None,
         "switches": [c["switch"] for c in on],
         "parameters": {c["switch"]: c["value"] for c in on},
+        "parameter_uncertainty": {c["switch"]: c.get("uncertainty") for c in on},
         "at_bound": any(c["at_bound"] for c in on) if on else None,
         "at_bound_switches": [c["switch"] for c in on if c["at_bound"]],
         "rmse_before": before["rmse"], "rmse_after": after["rmse"],
@@ -507,7 +545,8 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
                     "r2_before": st["r2_before"], "bic_before": st["bic_before"],
                     "chosen": ({"switch": st["chosen"]["switch"], "value": st["chosen"]["value"],
                                 "at_bound": st["chosen"]["at_bound"], "rmse_after": st["chosen"]["rmse_after"],
-                                "r2_after": st["chosen"]["r2_after"], "bic": st["chosen"]["bic"]}
+                                "r2_after": st["chosen"]["r2_after"], "bic": st["chosen"]["bic"],
+                                "uncertainty": st["chosen"].get("uncertainty")}
                                if st["chosen"] else None),
                     "candidates": [{k: v for k, v in c.items() if k != "best"} for c in st["tried"]]}
                    for i, st in enumerate(stages)],
@@ -586,7 +625,8 @@ def main(argv=None):
         records = dict(zip(args.experiments, pool.map(one, args.experiments)))
     summary = {}
     for name, rec in records.items():
-        summary[name] = {k: rec[k] for k in ("effect", "mechanism", "switch", "switches", "parameters", "at_bound",
+        summary[name] = {k: rec[k] for k in ("effect", "mechanism", "switch", "switches", "parameters",
+                                             "parameter_uncertainty", "at_bound",
                                              "rmse_before", "rmse_after", "r2_before", "r2_after", "measured",
                                              "figure")}
         print(f"loop {name}: effect {rec['effect']}, mechanism {rec['mechanism']} {rec['parameters']}; "

@@ -167,3 +167,28 @@ def test_a_stage_keeps_its_winner_only_beyond_the_bic_margin():
     assert not loop.beats_by_margin(base - margin + 1e-6, base), "just short of it: a better fit, not evidence"
     assert not loop.beats_by_margin(base - 0.5 * margin, base)
     assert not loop.beats_by_margin(None, base), "a candidate whose runs all failed"
+
+
+def test_each_chosen_mechanism_comes_with_its_uncertainty(tmp_path, monkeypatch):
+    # the rail panel hidden under noise of 0.02 kN: its calibrated load comes with a standard deviation from the
+    # Gauss-Newton Jacobian, which must cover the error of the estimate and be pinned by 61 points
+    record = _loop(tmp_path, monkeypatch, stages=1, noise_kN=0.02, rail_kN=2.0)
+    u = record["parameter_uncertainty"]["rail_panel_load_kN"]
+    assert u["unit"] == "kN" and 0 < u["sd"] < 0.2 and u["pinned"] is True
+    assert abs(record["parameters"]["rail_panel_load_kN"] - 2.0) < 4 * u["sd"]
+    # the same from the sensitivity written out: dQ/d(rail) = 0.7 (1 - exp(-y/0.1)) kN per kN on the 61 points
+    y = np.linspace(0.0, 6.0, 61)
+    jac = 0.7 * (1 - np.exp(-y / 0.1))
+    expected = 0.02 / np.sqrt(np.dot(jac, jac))  # white noise of 0.02 kN
+    assert u["sd"] == pytest.approx(expected, rel=0.5)
+    assert record["stages"][0]["chosen"]["uncertainty"] == u
+
+
+def test_the_uncertainty_needs_two_runs_and_a_sensitivity():
+    switch = loop.SWITCHES["rail_panel_load_kN"]
+    m = np.linspace(0, 1, 10)
+    mask = np.ones(10, bool)
+    best = {"u": 1.0, "curve": m + 0.01}
+    assert loop.parameter_uncertainty(switch, m, mask, best, [best]) is None  # one run: no Jacobian
+    flat = {"u": 2.0, "curve": m + 0.01}
+    assert loop.parameter_uncertainty(switch, m, mask, best, [best, flat]) is None  # the curve does not move
