@@ -1230,54 +1230,74 @@ def _alternative_gain(e, basis, phi, k, scale, base_bic):
     return float(base_bic - alt_bic), int(p)
 
 
-def _break_column(kind, xc, x):
-    """A step H(x - xc) or a hinge (x - xc)+ at ``x``."""
+def _break_column(kind, xc, x, level=None):
+    """A step H(x - xc) or a hinge (x - xc)+ at ``x``; ``above``/``below``: the level's (level - xc)+ or
+    (xc - level)+ with ``level`` (a callable of x) the simulated curve (a sensor or a material saturating)."""
     x = np.asarray(x, float)
-    return (x >= xc).astype(float) if kind == "step" else np.maximum(x - xc, 0.0)
+    if kind == "step":
+        return (x >= xc).astype(float)
+    if kind == "hinge":
+        return np.maximum(x - xc, 0.0)
+    v = level(x)
+    return np.maximum(v - xc, 0.0) if kind == "above" else np.maximum(xc - v, 0.0)
 
 
-def change_point_scan(x, e_weighted, phi, weight, starts=CHANGE_POINT_STARTS):
-    """Where a step or a hinge would take most out of a weighted residual (GLS gain at fixed phi).
+def change_point_scan(x, e_weighted, phi, weight, level=None, starts=CHANGE_POINT_STARTS):
+    """Where a break would take most out of a weighted residual (GLS gain at fixed phi).
 
-    Positions leave out the outer ``OUTLIER_WINDOW`` points. Returns a list of ``(kind, x_c, gain)``, the
-    ``starts`` best positions per kind, best first.
+    Breaks: a step or a hinge at a position in x, and, with ``level`` (the simulated curve at x), a hinge
+    in the level, above or below a threshold (a saturation: m = min(s, L) = s - (s - L)+). Positions
+    and thresholds leave out the outer ``OUTLIER_WINDOW`` points (in x, in level). Returns a list of
+    ``(kind, threshold, gain)``, the ``starts`` best per kind, best first.
     """
     n = len(x)
     positions = np.arange(OUTLIER_WINDOW, n - OUTLIER_WINDOW)
     if len(positions) == 0:
         return []
     target = whiten(e_weighted, phi)
+    scans = [("step", x[positions], x), ("hinge", x[positions], x)]
+    if level is not None and np.ptp(level) > 0:
+        thresholds = np.sort(level)[positions]
+        scans += [("above", thresholds, level), ("below", thresholds, level)]
     found = []
-    for kind in ("step", "hinge"):
-        xc = x[positions]
-        raw = _break_column(kind, xc[None, :], x[:, None]) * weight[:, None]
-        cols = whiten(raw, phi)
+    for kind, where, v in scans:
+        if kind == "step":
+            raw = (v[:, None] >= where[None, :]).astype(float)
+        elif kind in ("hinge", "above"):
+            raw = np.maximum(v[:, None] - where[None, :], 0.0)
+        else:
+            raw = np.maximum(where[None, :] - v[:, None], 0.0)
+        cols = whiten(raw * weight[:, None], phi)
         norm = np.einsum("ij,ij->j", cols, cols)
         gain = np.where(norm > 0, (cols.T @ target) ** 2 / np.where(norm > 0, norm, 1.0), 0.0)
         for j in np.argsort(gain)[::-1][:starts]:
-            found.append((kind, float(xc[j]), float(gain[j])))
+            found.append((kind, float(where[j]), float(gain[j])))
     return sorted(found, key=lambda t: -t[2])
 
 
 def change_point(p, chosen):
-    """A step H(x - x_c) or a hinge (x - x_c)+ added to the chosen effects and refitted jointly with them (a
-    slip, a re-zeroed or clipping sensor, a change of regime): the best of the scan's positions
-    (:func:`change_point_scan`), its position counted as a parameter. Structured when it beats the chosen
-    effects by more than ``BIC_MARGIN``.
+    """A break added to the chosen effects and refitted jointly with them: a step H(x - x_c) or a hinge
+    (x - x_c)+ (a slip, a re-zeroed sensor, a change of regime) or a hinge in the simulated curve's level
+    above or below a threshold (a sensor or a material saturating: min(s, L) = s - (s - L)+); the best of
+    the scan's places (:func:`change_point_scan`, under the fitted phi and under white noise), its place
+    counted as a parameter.
+    Structured when it beats the chosen effects by more than ``BIC_MARGIN``.
 
     Returns
     -------
     dict
-        ``kind`` (step or hinge), ``x`` (x units), ``delta_bic``, ``margin``, ``structured``.
+        ``kind`` (step, hinge, above, below), ``x`` (the place: x units, or y units for a level),
+        ``delta_bic``, ``margin``, ``structured``.
     """
     best = {"kind": None, "x": None, "delta_bic": -np.inf}
     n = len(p.x)
-    # where to look: the scan under the fitted noise model and under white noise (a smooth break in strongly
-    # correlated noise whitens to a blip the first may place wrongly)
-    starts = {(kind, xc) for phi in {chosen["phi"], 0.0}
-              for kind, xc, _ in change_point_scan(p.x, chosen["e"] * p.weight, phi, p.weight)}
+    # where to look: what the chosen effects leave, scanned under the fitted noise model and under white noise,
+    # and the residual against the simulated curve itself (where the chosen effects have not yet bent to a break)
+    level = p.curve(p.x)
+    starts = {(kind, xc) for e, phi in ((chosen["e"], chosen["phi"]), (chosen["e"], 0.0), (p.m - level, 0.0))
+              for kind, xc, _ in change_point_scan(p.x, e * p.weight, phi, p.weight, level=level)}
     for kind, xc in sorted(starts):
-        column = functools.partial(_break_column, kind, xc)
+        column = functools.partial(_break_column, kind, xc, level=p.curve)
         effect = Effect(kind, ("h",), lambda x, s_fn, th, x0, column=column: s_fn(x) + th[0] * column(x),
                         lambda d: [np.zeros(1)], f"m = s + h {kind}(x - {xc:.6g})", units=("y",),
                         solver=lambda d, column=column: _wls(d, column(d.x)))
