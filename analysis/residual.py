@@ -37,8 +37,11 @@ gain above 10 + ln(n) (about 15 at n = 150, p ~ 1e-4). After at most
 margin (the others refitted), and an effect is swapped for another where that
 lowers the BIC (more parameters must pay the margin): the first stage's pick is
 the effect that best mimics the whole residual, which need not be one of its
-parts. Effects fitting about as well as stage 1's choice are listed in
-``selection.ambiguous_with``.
+parts. When the stages end with fewer than two effects, every pair is fitted
+jointly and replaces them if it beats them by the margin (two effects that cancel
+in part, an offset and a drift of opposite signs, are each too weak alone). Of
+two effects the order that fits better is kept (they do not commute). Effects
+fitting about as well as stage 1's choice are listed in ``selection.ambiguous_with``.
 
 Verdict
 -------
@@ -1325,10 +1328,10 @@ def _effect_entries(x, m, curve, stack, x0, experiment):
 
 
 def _select_stages(p, max_stages):
-    """The staged selection on one set of points (see the module docstring): forward stages,
-    then backward (every effect must beat its absence by the margin), then swaps (an effect
-    replaced by another where that lowers the BIC: the first stages' pick need not be the
-    right one once a second effect is in)."""
+    """The staged selection on one set of points (see the module docstring): forward stages, the pairs
+    when the stages end with fewer than two effects, then backward (every effect must beat its absence
+    by the margin), swaps (an effect replaced by another where that lowers the BIC: the first stage's
+    pick need not be the right one once a second effect is in) and the better order of two."""
     base = _score(p, [])
     none_record = {"parameters": {}, "model": EFFECTS["none"].description, "parameter_units": {}, "k": 0,
                    "rss": base["rss"], "bic": base["bic"], "rmse": base["rmse"],
