@@ -309,7 +309,8 @@ def parameter_uncertainty(switch, m, mask, best, runs):
     RSS / (n - 1), inflated by (1 + phi) / (1 - phi) for the residual's AR(1) correlation phi
     (``analysis.residual.ar1_fit``): a smooth residual holds fewer independent points than n. SD in the
     parameter's unit through du/dvalue at the best. ``pinned``: sd_u below ``PINNED_FRACTION`` of the
-    searched u range. None where two distinct runs are not there to give J, or J is zero.
+    searched u range and the SD below the value itself (an inverse switch's u range is dominated by its
+    small values). None where two distinct runs are not there to give J, or J is zero.
     """
     others = sorted((r for r in runs if r is not best and r["u"] != best["u"]), key=lambda r: abs(r["u"] - best["u"]))
     if not others:
@@ -329,7 +330,8 @@ def parameter_uncertainty(switch, m, mask, best, runs):
     dvalue_du = (switch.from_u(u + h) - switch.from_u(u - h)) / (2 * h) if u - h != 0 and u + h != 0 else 1.0
     lo_u, hi_u = switch.u_bounds()
     return {"sd": abs(dvalue_du) * sd_u, "sd_u": sd_u, "unit": switch.unit, "residual_lag1": phi, "n_points": n,
-            "pinned": bool(sd_u < PINNED_FRACTION * abs(hi_u - lo_u)),
+            # pinned: known to a fifth of the searched range and to better than its own size
+            "pinned": bool(sd_u < PINNED_FRACTION * abs(hi_u - lo_u) and abs(dvalue_du) * sd_u < abs(best["value"])),
             "method": "Gauss-Newton: secant Jacobian through the best run and its nearest, residual variance "
                       "RSS/(n-1) x (1+phi)/(1-phi)"}
 

@@ -192,3 +192,20 @@ def test_the_uncertainty_needs_two_runs_and_a_sensitivity():
     assert loop.parameter_uncertainty(switch, m, mask, best, [best]) is None  # one run: no Jacobian
     flat = {"u": 2.0, "curve": m + 0.01}
     assert loop.parameter_uncertainty(switch, m, mask, best, [best, flat]) is None  # the curve does not move
+
+
+def test_an_uncertainty_larger_than_its_value_is_not_pinned():
+    # a viscosity searched in its inverse: sd_u is small against the u range (dominated by small viscosities),
+    # but the SD in N*s/m exceeds the value: not pinned
+    switch = loop.SWITCHES["bond_viscosity"]
+    y = np.linspace(0, 1, 50)
+    m = np.sin(3 * y)
+    mask = np.ones(50, bool)
+    rng = np.random.default_rng(0)
+    best = {"u": 1e-5, "value": 1e5, "curve": m + rng.normal(0, 0.05, 50)}
+    near = {"u": 1.1e-5, "value": switch.from_u(1.1e-5), "curve": best["curve"] + 0.001 * y}
+    u = loop.parameter_uncertainty(switch, m, mask, best, [best, near])
+    assert u["sd_u"] < loop.PINNED_FRACTION * abs(np.subtract(*switch.u_bounds()))
+    assert u["sd"] > best["value"] and u["pinned"] is False
+    sharp = {"u": 1.1e-5, "value": switch.from_u(1.1e-5), "curve": best["curve"] + 100.0 * y}
+    assert loop.parameter_uncertainty(switch, m, mask, best, [best, sharp])["pinned"] is True
