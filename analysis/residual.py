@@ -121,8 +121,10 @@ DELAY_GRID_POINTS = 81
 # correlation length is at most ~1/(1 - PHI_MAX) = 20 points. Structure smoother than that is
 # not noise, it is an effect (or an effect outside the catalogue).
 PHI_MAX = 0.95
-# Noise-model / fit alternations per candidate (the fit is weighted by phi, phi is re-estimated).
+# Noise-model / fit alternations per candidate (the fit is weighted by phi, phi is re-estimated), stopped
+# once phi moves by less than PHI_TOLERANCE.
 AR_ITERATIONS = 3
+PHI_TOLERANCE = 5e-3
 # Most effects a diagnosis chains (stages).
 MAX_STAGES = 2
 # The honest verdict: the residual left is tested by Ljung-Box at this size and lag count...
@@ -157,6 +159,15 @@ HARMONIC_MIN_CYCLES = 2.0
 # --------------------------------------------------------------------------
 # Simulated curve
 # --------------------------------------------------------------------------
+def average_repeats(x, y):
+    """Sorted unique ``x`` and the mean ``y`` of the rows at each (x, y in their own units)."""
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    ux, inverse = np.unique(x, return_inverse=True)
+    counts = np.bincount(inverse, minlength=len(ux))
+    return ux, np.bincount(inverse, weights=y, minlength=len(ux)) / counts
+
+
 class SimulatedCurve:
     """Monotone cubic (PCHIP) interpolant of a simulated curve, held constant outside.
 
@@ -168,12 +179,9 @@ class SimulatedCurve:
     """
 
     def __init__(self, x, y):
-        x = np.asarray(x, float)
-        y = np.asarray(y, float)
-        ux, inverse = np.unique(x, return_inverse=True)
+        ux, uy = average_repeats(x, y)
         if len(ux) < 2:
             raise AnalysisInputError("simulated curve needs at least 2 distinct x values")
-        uy = np.bincount(inverse, weights=y) / np.bincount(inverse)
         self.x_min, self.x_max = float(ux[0]), float(ux[-1])
         self._pchip = interpolate.PchipInterpolator(ux, uy, extrapolate=False)
         self._slope = self._pchip.derivative()
@@ -1022,8 +1030,7 @@ def clean_record(x, y, label):
         raise AnalysisInputError(f"{label}: {len(x)} x values but {len(y)} y values")
     keep = np.isfinite(x) & np.isfinite(y)
     x, y = x[keep], y[keep]
-    ux, inverse = np.unique(x, return_inverse=True)
-    uy = np.bincount(inverse, weights=y, minlength=len(ux)) / np.bincount(inverse, minlength=len(ux))
+    ux, uy = average_repeats(x, y)
     return ux, uy, int(np.sum(~keep)), int(len(x) - len(ux))
 
 
@@ -1103,37 +1110,40 @@ def _score(p, stack):
             "rss": float(np.dot(e, e)), "rmse": float(np.sqrt(np.mean(e * e)))}
 
 
-def _fit_on_top(p, base_stack, effect, phi):
-    """Fit ``effect`` on top of ``base_stack`` (then jointly with it), alternating with the noise model.
-
-    Each pass fits the parameters weighted by the current phi (GLS), then re-estimates phi
-    from what is left; ``AR_ITERATIONS`` passes at most.
-    """
+def _alternate(fit_at, phi):
+    """Alternate a fit with its noise model: ``fit_at(phi)`` fits weighted by phi (GLS) and returns a dict
+    whose ``phi`` is re-estimated from what is left; at most ``AR_ITERATIONS`` passes, until phi moves by
+    less than ``PHI_TOLERANCE``. Returns the last fit."""
     fit = None
     for _ in range(AR_ITERATIONS):
-        d = fit_data(p.x, p.m, compose(p.curve, base_stack, p.x0), phi, p.x0, p.weight)
-        stack = list(base_stack) + [(effect, fit_effect(effect, d))]
-        if base_stack:
-            stack = _refine(p, stack, phi)
-        fit = _score(p, stack)
-        converged = abs(fit["phi"] - phi) < 5e-3
+        fit = fit_at(phi)
+        converged = abs(fit["phi"] - phi) < PHI_TOLERANCE
         phi = fit["phi"]
         if converged:
             break
     return fit
+
+
+def _fit_on_top(p, base_stack, effect, phi):
+    """Fit ``effect`` on top of ``base_stack`` (then jointly with it), alternating with the noise model."""
+    def fit_at(phi):
+        d = fit_data(p.x, p.m, compose(p.curve, base_stack, p.x0), phi, p.x0, p.weight)
+        stack = list(base_stack) + [(effect, fit_effect(effect, d))]
+        return _score(p, _refine(p, stack, phi) if base_stack else stack)
+
+    return _alternate(fit_at, phi)
 
 
 def _refit(p, stack, phi):
-    """A stack refitted jointly (e.g. with one effect taken out), alternating with the noise model."""
-    fit = _score(p, stack)
-    for _ in range(AR_ITERATIONS):
-        stack = _refine(p, stack, phi)
-        fit = _score(p, stack)
-        converged = abs(fit["phi"] - phi) < 5e-3
-        phi = fit["phi"]
-        if converged:
-            break
-    return fit
+    """A stack refitted jointly (e.g. with one effect taken out), alternating with the noise model; each
+    pass starts from the last one's parameters."""
+    def fit_at(phi):
+        nonlocal stack
+        fit = _score(p, _refine(p, stack, phi))
+        stack = fit["stack"]
+        return fit
+
+    return _alternate(fit_at, phi)
 
 
 def _candidate_record(effect, fit):
@@ -1222,27 +1232,32 @@ def verdict(x, e, prediction, phi, k, scale, weight=None, change=None):
 def _alternative_gain(e, basis, phi, k, scale, base_bic):
     """BIC gain of an alternative (the columns of ``basis``, weighted like ``e``) added to the chosen effects,
     fitted by GLS alternating with the AR(1) phi. Returns (gain, rank of the basis)."""
-    alt_phi, alt_bic, p = phi, base_bic, 0
-    for _ in range(AR_ITERATIONS):
-        coef, _, p, _ = np.linalg.lstsq(whiten(basis, alt_phi), whiten(e, alt_phi), rcond=None)
-        alt_bic, new_phi, _ = bic_ar1(e - basis @ coef, k + int(p), scale)
-        converged = abs(new_phi - alt_phi) < 5e-3
-        alt_phi = new_phi
-        if converged:
-            break
-    return float(base_bic - alt_bic), int(p)
+    def fit_at(phi):
+        coef, _, rank, _ = np.linalg.lstsq(whiten(basis, phi), whiten(e, phi), rcond=None)
+        value, new_phi, _ = bic_ar1(e - basis @ coef, k + int(rank), scale)
+        return {"bic": value, "phi": new_phi, "rank": int(rank)}
+
+    fit = _alternate(fit_at, phi)
+    return float(base_bic - fit["bic"]), fit["rank"]
 
 
-def _break_column(kind, xc, x, level=None):
-    """A step H(x - xc) or a hinge (x - xc)+ at ``x``; ``above``/``below``: the level's (level - xc)+ or
-    (xc - level)+ with ``level`` (a callable of x) the simulated curve (a sensor or a material saturating)."""
-    x = np.asarray(x, float)
+BREAKS_ON_LEVEL = ("above", "below")  # breaks in the simulated curve's level; step and hinge are in x
+
+
+def _break(kind, threshold, v):
+    """A break of ``v`` (x, or the level for ``BREAKS_ON_LEVEL``) at ``threshold``: a step H(v - t), a hinge
+    or ``above`` (v - t)+, ``below`` (t - v)+. Broadcasts (the scan passes every threshold at once)."""
+    v = np.asarray(v, float)
     if kind == "step":
-        return (x >= xc).astype(float)
-    if kind == "hinge":
-        return np.maximum(x - xc, 0.0)
-    v = level(x)
-    return np.maximum(v - xc, 0.0) if kind == "above" else np.maximum(xc - v, 0.0)
+        return (v >= threshold).astype(float)
+    if kind in ("hinge", "above"):
+        return np.maximum(v - threshold, 0.0)
+    return np.maximum(threshold - v, 0.0)
+
+
+def _break_column(kind, xc, x, level):
+    """The break ``kind`` at ``xc`` as a function of x; ``level`` (a callable of x) is the simulated curve."""
+    return _break(kind, xc, level(x) if kind in BREAKS_ON_LEVEL else x)
 
 
 def change_point_scan(x, e_weighted, phi, weight, level=None, starts=CHANGE_POINT_STARTS):
@@ -1264,12 +1279,7 @@ def change_point_scan(x, e_weighted, phi, weight, level=None, starts=CHANGE_POIN
         scans += [("above", thresholds, level), ("below", thresholds, level)]
     found = []
     for kind, where, v in scans:
-        if kind == "step":
-            raw = (v[:, None] >= where[None, :]).astype(float)
-        elif kind in ("hinge", "above"):
-            raw = np.maximum(v[:, None] - where[None, :], 0.0)
-        else:
-            raw = np.maximum(where[None, :] - v[:, None], 0.0)
+        raw = _break(kind, where[None, :], v[:, None])
         cols = whiten(raw * weight[:, None], phi)
         norm = np.einsum("ij,ij->j", cols, cols)
         gain = np.where(norm > 0, (cols.T @ target) ** 2 / np.where(norm > 0, norm, 1.0), 0.0)

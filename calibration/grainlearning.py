@@ -113,10 +113,7 @@ def reference_file(c, folder):
     frame = observations.reference_rows(frame, c.observed)
     os.makedirs(folder, exist_ok=True)
     path = os.path.join(os.path.abspath(folder), f"{c.experiment}_reference.txt")
-    with open(path, "w") as stream:
-        stream.write("# " + " ".join((c.control, *c.observed)) + "\n")
-        for row in frame[[c.control, *c.observed]].to_numpy(float):
-            stream.write(" ".join(f"{v:.12g}" for v in row) + "\n")
+    observations.write_table(path, (c.control, *c.observed), frame[[c.control, *c.observed]].to_numpy(float))
     return path
 
 

@@ -52,7 +52,8 @@ def on_grid(x_run, y_run, x_grid):
     return np.interp(x_grid, x_run[order], y_run[order])
 
 
-def _write_table(path, names, rows):
+def write_table(path, names, rows):
+    """A table in GrainLearning's text format: ``# `` and the names, then space-separated rows (12 digits)."""
     with open(path, "w") as stream:
         stream.write("# " + " ".join(names) + "\n")
         for row in rows:
@@ -92,8 +93,8 @@ def write_grainlearning(obs_dir, description, control_name, control, observed, p
     par = os.path.join(obs_dir, f"{description}_param.txt")
     tmp_sim, tmp_par = f"{sim}.tmp-{os.getpid()}", f"{par}.tmp-{os.getpid()}"
     try:
-        _write_table(tmp_sim, names, np.column_stack(columns))
-        _write_table(tmp_par, list(parameters), [[parameters[k] for k in parameters]])
+        write_table(tmp_sim, names, np.column_stack(columns))
+        write_table(tmp_par, list(parameters), [[parameters[k] for k in parameters]])
         os.replace(tmp_par, par)
         os.replace(tmp_sim, sim)
     finally:

@@ -37,7 +37,6 @@ from analysis import io, stress_strain  # noqa: E402
 from calibration.specimen import lab_curve  # noqa: E402
 from lib import knobs, sweep  # noqa: E402
 
-MODULI, STRENGTHS = knobs.SPECIMEN_MODULI, knobs.SPECIMEN_STRENGTHS
 PARAMETERS = os.path.join(HERE, "parameters.json")
 
 
@@ -72,7 +71,7 @@ def run_batch(cal, seeds, resolution, results, tag, engine="local"):
 
 def k_total(start, cal):
     """Common scale factor applied so far (moduli and strengths)."""
-    return cal[MODULI[0]] / start[MODULI[0]]
+    return cal[knobs.SPECIMEN_MODULI[0]] / start[knobs.SPECIMEN_MODULI[0]]
 
 
 def main(argv=None):
@@ -120,8 +119,7 @@ def main(argv=None):
                 dlog_peak = math.log((b["peak_stress_MPa"] / b["scale_k"]) / (a["peak_stress_MPa"] / a["scale_k"]))
                 beta = min(2.0, max(0.1, dlog_peak / dlog_d))
         k = target["secant_modulus_at_half_peak_MPa"] / sim["secant_modulus_at_half_peak_MPa"]
-        for name in MODULI + STRENGTHS:
-            cal[name] *= k
+        cal = knobs.apply_specimen(cal, k, 0.0)  # every modulus and strength x k, the ductility kept
         cal["bond_ductility"] *= (target["peak_stress_MPa"] / (sim["peak_stress_MPa"] * k)) ** (1.0 / beta)
     record = {
         "_about": io.read_json(args.start).get("_about", ""),
