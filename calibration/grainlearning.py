@@ -18,8 +18,11 @@ GrainLearning's venv (``.venv-gl``, with the system site packages, so Debian's n
 used) and runs :func:`main` in it, writing ``results/calibration/<experiment>/``. This module imports
 grainlearning only in :func:`main`; the yade scripts never do (yade runs Debian's interpreter).
 
-Experiments: only the specimen is drivable yet; the resistance and the track have no observation writer
-(:data:`NOT_YET`).
+Experiments (:data:`CONTRACTS`): the specimen against the laboratory curve; the resistance against the
+in-situ curve, pushed at the closed loop's screening rate (each sample is a push: at the paper's 1 mm/s
+one costs 45-60 min at default resolution); the track, on the 16 cm bed under Eq. 2, against the paper's
+Table 4 velocity fits of the four layers (a reference, not measured data: calibration/track/README.md),
+leaving out the instants where a fitted velocity is below 5 % of its peak.
 """
 import argparse
 import json
@@ -35,7 +38,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from analysis.io import write_json  # noqa: E402
-from lib import knobs, observations, sweep  # noqa: E402
+from calibration import loop  # noqa: E402
+from calibration.track import table4  # noqa: E402
+from lib import bed_ranges, knobs, observations, shoulder, sweep  # noqa: E402
 
 # The version the package is tested with: one home, the venv's requirements file (make gl-venv).
 REQUIREMENTS = os.path.join(ROOT, "calibration", "grainlearning-requirements.txt")
@@ -63,7 +68,10 @@ class Contract:
     parameters: tuple
     control: str
     observed: tuple
-    reference: str  # CSV in the repository, with the control and observed columns
+    reference: str  # CSV in the repository with the control and observed columns, or where the curve comes from
+    fixed: tuple = ()  # name=value words every sample runs with
+    frame: object = None  # () -> the reference DataFrame, when it is not the CSV ``reference``
+    floor_fraction: float = 0.0  # lib/observations.reference_rows
 
     def system(self, folder, num_samples):
         """The ``system`` entry of ``BayesianCalibration.from_dict`` (without ``system_type``)."""
@@ -74,27 +82,41 @@ class Contract:
                 "sim_data_dir": os.path.join(os.path.abspath(folder), "sim_data"), "sim_data_file_ext": ".txt"}
 
 
+def _switch(name, meaning=None):
+    """A closed-loop switch (calibration/loop.SWITCHES) as a knob: its bounds and unit, one home."""
+    s = loop.SWITCHES[name]
+    return Parameter(name, s.unit, float(s.bounds[0]), float(s.bounds[1]), meaning or s.mechanism)
+
+
+_FRICTION = Parameter("ballast_friction", "-", *bed_ranges.BALLAST_FRICTION_BOUNDS,
+                      "the ballast's contact friction coefficient, set on the settled bed")
 CONTRACTS = {
     "specimen": Contract(
         "specimen", "yade_scripts/specimen.py",
         (Parameter("stiffness_strength_factor", "-", 0.6, 1.6,
                    "x every contact modulus and bond strength of calibration/specimen/parameters.json"),
          Parameter("bond_ductility", "-", 0.05, 0.5, "the bonds' plastic opening before they break (ratio)")),
-        "strain", ("stress_MPa",), "calibration/specimen/lab_curve.csv"),
+        "strain", ("stress_MPa",), observations.REFERENCE_CURVES["specimen"]),
+    "resistance": Contract(
+        "resistance", "yade_scripts/resistance.py",
+        (_FRICTION, _switch("shoulder_pressure_coefficient"), _switch("sleeper_uplift_stiffness_kN_mm")),
+        "displacement_mm", ("resistance_kN",), observations.REFERENCE_CURVES["resistance"],
+        fixed=(f"push_speed_m_s={loop.SCREENING_PUSH_SPEED_M_S}",)),
+    "track": Contract(
+        "track", "yade_scripts/track.py", (_FRICTION, _switch("ballast_viscous_damping")),
+        "time_s", tuple(table4.reference_columns()), "calibration/track/table4.py (Table 4's fits, sampled)",
+        fixed=("asphalt_thickness_m=0.16", "load='eq2'", "cycles=3", "frequency_hz=10.0"),
+        frame=table4.reference_curves, floor_fraction=table4.CALIBRATION_FLOOR_FRACTION),
 }
-NOT_YET = {
-    "resistance": "yade_scripts/resistance.py has no observation writer yet (issue 28)",
-    "track": "yade_scripts/track.py has no observation writer yet (issue 28)",
-}
-assert {q.name for q in CONTRACTS["specimen"].parameters} == set(knobs.SPECIMEN_DEFAULTS)
+for _c in CONTRACTS.values():  # every contract's knobs are its script's (lib/knobs.KNOBS)
+    assert tuple(q.name for q in _c.parameters) == knobs.KNOBS[_c.experiment], _c.experiment
+assert shoulder.PRESSURE_COEFFICIENT_BOUNDS == loop.SWITCHES["shoulder_pressure_coefficient"].bounds
 
 
 def contract(experiment):
     """The contract of ``experiment``; a clear error for one not drivable yet."""
     if experiment in CONTRACTS:
         return CONTRACTS[experiment]
-    if experiment in NOT_YET:
-        raise SystemExit(f"calibrate-bayes: {experiment}: {NOT_YET[experiment]}")
     raise SystemExit(f"calibrate-bayes: unknown experiment {experiment!r}; known: {', '.join(CONTRACTS)}")
 
 
@@ -106,11 +128,11 @@ def reference_file(c, folder):
     GrainLearning would read them as NaN). Its rows are :func:`lib.observations.reference_rows`, the
     grid the scripts write their observations on.
     """
-    frame = pd.read_csv(os.path.join(ROOT, c.reference))
+    frame = c.frame() if c.frame is not None else pd.read_csv(os.path.join(ROOT, c.reference))
     missing = [n for n in (c.control, *c.observed) if n not in frame.columns]
     if missing:
         raise SystemExit(f"calibrate-bayes: {c.reference} has no column {missing}")
-    frame = observations.reference_rows(frame, c.observed)
+    frame = observations.reference_rows(frame, c.control, c.observed, c.floor_fraction)
     os.makedirs(folder, exist_ok=True)
     path = os.path.join(os.path.abspath(folder), f"{c.experiment}_reference.txt")
     observations.write_table(path, (c.control, *c.observed), frame[[c.control, *c.observed]].to_numpy(float))
@@ -128,7 +150,7 @@ def callback(c, resolution, results, jobs=2, extra=()):
         system = calibration.system
         failed = sweep.run(system.param_data_file, c.script, c.experiment, results, jobs=jobs,
                            extra=(f"resolution={resolution!r}", "observations='grainlearning'",
-                                  f"obs_dir={os.path.abspath(system.sim_data_sub_dir)!r}", *extra))
+                                  f"obs_dir={os.path.abspath(system.sim_data_sub_dir)!r}", *c.fixed, *extra))
         if failed:
             raise RuntimeError(f"calibrate-bayes: {len(failed)} sample(s) failed: {', '.join(failed)} "
                                f"(logs in {os.path.join(results, c.experiment, 'logs')})")

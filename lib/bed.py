@@ -273,6 +273,11 @@ def asphalt_bond_strengths(asphalt_cal, bed_young_pa):
     return ratio_n * bed_young_pa, ratio_s * bed_young_pa
 
 
+# What a cached bed's description (``.yade.gz.json``) must hold for a run to use it; one without is a cache miss.
+SIDECAR_KEYS = ("ids", "length_m", "levels", "thickness_m", "materials", "sleeper_x_m", "n_ballast", "n_asphalt",
+                "n_subgrade", "n_sleepers", "bed_cal")
+
+
 def build(p, bed_cal, asphalt_cal, rng, cache_dir):
     """Build (or load from the cache) a settled bed; return a description of it.
 
@@ -304,6 +309,9 @@ def build(p, bed_cal, asphalt_cal, rng, cache_dir):
             O.load(cached)
             with open(meta_path) as stream:
                 info = json.load(stream)
+            missing = [k for k in SIDECAR_KEYS if k not in info] if isinstance(info, dict) else ["an object"]
+            if missing:
+                raise ValueError(f"its description {meta_path} has no {', '.join(missing)}")
         except Exception as exc:  # an archive this YADE cannot read is a cache miss, not a failed run
             print(f"bed: cannot load the cached bed {cached} ({type(exc).__name__}: {exc}); settling a new one",
                   file=sys.stderr, flush=True)

@@ -13,10 +13,28 @@ Specimen (``yade_scripts/specimen.py``):
     displacements do not.
 ``bond_ductility``
     the bonds' plastic opening before they break, as a ratio (``lib/bonds.py``); 0 = the file's value.
+
+Resistance (``yade_scripts/resistance.py``) and track (``yade_scripts/track.py``), on a settled bed:
+
+``ballast_friction``
+    the ballast's contact friction coefficient, set on the settled bed by every run (it does not key the
+    beds); 0 = the bed calibration's (``calibration/bed/parameters.json``), else within
+    ``lib/bed_ranges.BALLAST_FRICTION_BOUNDS``.
+``shoulder_pressure_coefficient``, ``sleeper_uplift_stiffness_kN_mm`` (resistance), ``ballast_viscous_damping``
+(track)
+    the closed loop's switches (calibration/loop.py), flat script parameters already.
+
+:data:`KNOBS` names each experiment's knobs: the parameters a calibration tool varies and writes into
+the observations' ``_param.txt``.
 """
 SPECIMEN_MODULI = ("mortar_young_Pa", "aggregate_young_Pa", "platen_young_Pa")
 SPECIMEN_STRENGTHS = ("mortar_bond_normal_Pa", "mortar_bond_shear_Pa", "film_bond_normal_Pa", "film_bond_shear_Pa")
 SPECIMEN_DEFAULTS = {"stiffness_strength_factor": 1.0, "bond_ductility": 0.0}
+KNOBS = {
+    "specimen": tuple(SPECIMEN_DEFAULTS),
+    "resistance": ("ballast_friction", "shoulder_pressure_coefficient", "sleeper_uplift_stiffness_kN_mm"),
+    "track": ("ballast_friction", "ballast_viscous_damping"),
+}
 
 
 def apply_specimen(calibration, stiffness_strength_factor, bond_ductility):
@@ -36,4 +54,12 @@ def apply_specimen(calibration, stiffness_strength_factor, bond_ductility):
         out[name] = calibration[name] * stiffness_strength_factor
     if bond_ductility > 0:
         out["bond_ductility"] = bond_ductility
+    return out
+
+
+def apply_bed(bed_calibration, ballast_friction):
+    """The bed calibration with its knob applied (a new dict): ``ballast_friction`` > 0 replaces the file's."""
+    out = dict(bed_calibration)
+    if ballast_friction > 0:
+        out["ballast_friction"] = ballast_friction
     return out

@@ -12,6 +12,10 @@ import os
 import numpy as np
 
 KINDS = ("", "grainlearning")
+# The reference curve of each experiment, as the scripts compare with it (CSV, repository-relative). The
+# track's is the paper's Table 4 fit sampled by calibration/track/table4.reference_curves (no file).
+REFERENCE_CURVES = {"specimen": "calibration/specimen/lab_curve.csv",
+                    "resistance": "calibration/resistance/insitu_curve.csv"}
 
 
 class ObservationError(ValueError):
@@ -30,12 +34,21 @@ def check(kind, obs_dir):
         raise ObservationError(f"parameter 'obs_dir': {obs_dir} is not a writable folder")
 
 
-def reference_rows(frame, observed):
-    """The rows of a reference curve (a pandas frame) that a calibration tool compares with: those whose
-    observed values are all non-zero. GrainLearning scales each point's error by its observed value, so a
-    zero (the specimen's unloaded start) would have zero variance and make its covariance singular. The
-    scripts' observations and the reference file both take their grid from here."""
-    return frame[(frame[list(observed)] != 0).all(axis=1)]
+def reference_rows(frame, control, observed, floor_fraction=0.0):
+    """The rows of a reference curve (a pandas frame) that a calibration tool compares with: those after the
+    start (``control`` > 0) whose observed values all exceed ``floor_fraction`` of their column's largest
+    magnitude (0: all non-zero).
+
+    At the start (zero strain, displacement or time) the model has not been loaded: the specimen's stress
+    and the track's velocities are zero there, and the in-situ curve's 8.59 kN at 0 mm is its Eq. 1 fit's
+    intercept, not a state a push passes through (its first sample is a step later). GrainLearning scales
+    each point's error by its observed value, so a zero would have zero variance and make its covariance
+    singular, and a value near zero (the track's velocities between the load's cycles) would weigh its
+    point far above the rest. The scripts' observations and the reference file both take their grid from
+    here.
+    """
+    values = frame[list(observed)].abs()
+    return frame[(frame[control] > 0) & (values > floor_fraction * values.max()).all(axis=1)]
 
 
 def on_grid(x_run, y_run, x_grid):
@@ -102,3 +115,20 @@ def write_grainlearning(obs_dir, description, control_name, control, observed, p
             if os.path.exists(path):
                 os.unlink(path)
     return sim, par
+
+
+def write_or_exit(who, obs_dir, description, control_name, grid, runs, parameters):
+    """The run's curves on the reference ``grid`` (:func:`on_grid`) written by :func:`write_grainlearning`.
+
+    ``runs`` is {observed name: (the run's control values, its observed values)}. A script calls it as the
+    last thing inside its results folder's ``with`` block: a failure is one line on stderr and exit 3,
+    which removes the unfinished results folder too, so a sweep counts the run as failed.
+    """
+    import sys
+
+    try:
+        observed = {name: on_grid(x, y, grid) for name, (x, y) in runs.items()}
+        return write_grainlearning(obs_dir, description, control_name, grid, observed, parameters)
+    except (ObservationError, OSError) as exc:
+        print(f"{who}: cannot write the observations: {exc}", file=sys.stderr)
+        sys.exit(3)

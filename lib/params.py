@@ -11,7 +11,7 @@ import ast
 import math
 import sys
 
-from lib import results
+from lib import bed_ranges, knobs, results
 
 
 # Columns a yade-batch table may hold that are no model parameter: GrainLearning's table (grainlearning.tools.
@@ -130,8 +130,9 @@ def integer(params, *names, minimum=None):
             require(value >= minimum, name, f"must be >= {minimum}, got {value!r}")
 
 
-# YADE's GlobalStiffnessTimeStepper estimates the critical step as sqrt(m/k) per degree of freedom and
-# multiplies it by its safety coefficient: YADE means the coefficient to be below 1.
+# YADE's GlobalStiffnessTimeStepper estimates the critical step per body as 1.41044 sqrt(m/K), K the body's
+# summed contact stiffness (lib/runner.critical_step_s writes its rule out), and multiplies it by its safety
+# coefficient: YADE means the coefficient to be below 1.
 STEPPER_SAFETY_MAX = 1.0
 
 
@@ -139,6 +140,10 @@ def central_difference_limit(damping_ratio=0.0):
     """Largest stable step over sqrt(m/k) for one oscillator in the central-difference scheme (-).
 
     2 undamped; a dashpot at ``damping_ratio`` xi of critical lowers it to 2 (sqrt(1 + xi^2) - xi).
+    The resistance and track runs take it as the limit of their step over the stepper's estimate
+    (``run_dt_safety``): on the default beds that limit was measured at ~2 (stable at 1.8, a particle
+    escaped at 2.2; yade_scripts/track.py), the one-oscillator factor, though the estimate already holds
+    a factor sqrt 2 (lib/runner.critical_step_s).
     """
     xi = float(damping_ratio)
     return 2.0 * (math.sqrt(1.0 + xi * xi) - xi)
@@ -221,3 +226,16 @@ def load_calibration(path, name, root, overrides=None):
         if any(word in key for word in STRICTLY_POSITIVE_CALIBRATION_WORDS):
             require(value > 0, f"{name}:{key}", f"must be > 0, got {value!r}")
     return values
+
+
+def bed_knob(p, bed_cal):
+    """The bed calibration with the ``ballast_friction`` knob applied (``lib/knobs.apply_bed``), checked by name:
+    0 (the calibration's) or within ``lib/bed_ranges.BALLAST_FRICTION_BOUNDS``, and not also in
+    ``calibration_overrides``."""
+    value = p["ballast_friction"]
+    lo, hi = bed_ranges.BALLAST_FRICTION_BOUNDS
+    require(value == 0 or lo <= value <= hi, "ballast_friction",
+            f"must be 0 (the bed calibration's) or lie in [{lo}, {hi}], got {value}")
+    require(not (value and "ballast_friction" in p["calibration_overrides"]), "ballast_friction",
+            "is given twice, as the knob and in calibration_overrides: give one")
+    return knobs.apply_bed(bed_cal, value)

@@ -2,9 +2,11 @@
 
 The scene runs in YADE's C++ loop; a PyRunner samples every ``sample_steps``
 steps, so no Python work sits in the per-step path. Between chunks the guards check that the sampled values
-are finite, that the kinetic energy stays bounded and that no particle has left
-the model region; a failed guard raises :class:`BlowUp`, which the experiment
-scripts turn into a clear message and a non-zero exit without a summary.
+are finite, that the kinetic energy stays bounded, that no particle has left
+the model region and that the timestep is still below its stable limit for the
+contacts as they are now (:func:`critical_step_s`, re-estimated as YADE's stepper
+does); a failed guard raises :class:`BlowUp`, which the experiment scripts turn
+into a clear message and a non-zero exit without a summary.
 """
 import builtins
 import math
@@ -48,6 +50,62 @@ def bed_region(model, through_wall_m=0.01, above_m=1.0):
             (model["length_m"] + through_wall_m, model["levels"]["ballast_top"] + above_m))
 
 
+# GlobalStiffnessTimeStepper's factor between sqrt(m/k) and the step it calls critical (sqrt 2, as
+# two equal bodies on one spring have it)
+_STEPPER_FACTOR = 1.41044
+
+
+def critical_step_s():
+    """The critical timestep (s) as YADE 2023.02a's GlobalStiffnessTimeStepper estimates it now.
+
+    Its rule, written out: every real contact carrying a normal force adds, to each of its two
+    bodies (a clump: its members' sum), the translational stiffness ``n_i^2 (kn - ks) + ks`` per
+    axis i and the rotational ``ks (1 - n_i^2) R^2`` (R the contact's reference radius on that
+    body); a dynamic body's step is ``1.41044 sqrt(min(m / max_i K_i, min_i I_i / Kr_i))`` and the
+    estimate is the least over bodies. It is what the runs' ``dt_safety`` / ``run_dt_safety``
+    multiply, so a run can check during the run that its fixed step is still stable for the
+    contacts it has now. ``inf`` when no contact carries force.
+    """
+    owner = {b.id: b.clumpId for b in O.bodies if b is not None and b.isClumpMember}
+    stiffness, rotational = {}, {}
+    for i in O.interactions:  # plain floats: ~3x faster than numpy per contact
+        phys, geom = i.phys, i.geom
+        if phys.normalForce.squaredNorm() == 0:  # as the stepper: a contact without force is skipped
+            continue
+        nx, ny, nz = geom.normal
+        kn, ks = phys.kn, phys.ks
+        n2 = (nx * nx, ny * ny, nz * nz)
+        trans = [v * (kn - ks) + ks for v in n2]
+        rot = [ks * (1.0 - v) for v in n2]
+        for body, radius in ((i.id1, geom.refR1), (i.id2, geom.refR2)):
+            body = owner.get(body, body)
+            r2 = radius * radius
+            k, kr = stiffness.setdefault(body, [0.0, 0.0, 0.0]), rotational.setdefault(body, [0.0, 0.0, 0.0])
+            for axis in range(3):
+                k[axis] += trans[axis]
+                kr[axis] += rot[axis] * r2
+    best = math.inf
+    for body, k in stiffness.items():
+        b = O.bodies[body]
+        if not b.dynamic:
+            continue
+        squared = [b.state.mass / max(k)] if max(k) > 0 else []
+        squared += [inertia / kr for inertia, kr in zip(b.state.inertia, rotational[body]) if kr > 0]
+        if squared:
+            best = min(best, _STEPPER_FACTOR * math.sqrt(min(squared)))
+    return best
+
+
+def check_step(limit):
+    """Raise BlowUp if ``O.dt`` is at or over ``limit`` x :func:`critical_step_s` (contacts stiffened, or a
+    step set past its limit): above the central-difference limit the integration creates energy and its
+    numbers are wrong before anything explodes."""
+    critical = critical_step_s()
+    if math.isfinite(critical) and O.dt >= limit * critical:
+        raise BlowUp(f"the timestep {O.dt:.3g} s is {O.dt / critical:.3g} x the critical step {critical:.3g} s "
+                     f"re-estimated at iteration {O.iter} (stable below {limit:.3g} x): the run is unstable")
+
+
 def check_finite(row):
     bad = [k for k, v in row.items() if isinstance(v, float) and not math.isfinite(v)]
     if bad:
@@ -75,7 +133,7 @@ class Progress:
 
 
 def run_sampled(sample, finished, sample_steps, max_steps, progress=None, progress_of=None,
-                region=None, kinetic_limit_J=None, region_every=10):
+                region=None, kinetic_limit_J=None, region_every=10, step_limit=None, step_every=2000):
     """Run until ``finished(rows)`` is true, sampling every ``sample_steps`` steps.
 
     Sampling is a PyRunner inside the engine loop: ``O.run(n, True)`` in a Python
@@ -94,6 +152,12 @@ def run_sampled(sample, finished, sample_steps, max_steps, progress=None, progre
     progress_of : callable (row) -> (text, fraction done)
     region : (lower_xy, upper_xy, bodies) or None
         Escape guard, checked every ``region_every`` samples.
+    step_limit : float or None
+        Timestep over the critical step (:func:`critical_step_s`) at which the run stops, checked at
+        the first sample and then at the first sample ``step_every`` steps or more after the last check
+        (one check costs ~0.25 s on a default bed, ~500 of its steps): the bound the script's start applies to
+        its step parameter (``lib.params.stable_step``), now on the contacts as they are. A fixed step
+        meets it when the contacts stiffen; a stepper's when its coefficient was let past it.
     kinetic_limit_J : float or None
         Kinetic energy beyond which the run is declared exploded.
 
@@ -103,6 +167,7 @@ def run_sampled(sample, finished, sample_steps, max_steps, progress=None, progre
     """
     rows = [sample()]
     failure = []
+    last_step_check = [None]
 
     def tick():
         try:
@@ -114,6 +179,9 @@ def run_sampled(sample, finished, sample_steps, max_steps, progress=None, progre
                     raise BlowUp(f"kinetic energy {ek:.3g} J exceeds {kinetic_limit_J:.3g} J at iteration {O.iter}")
             if region is not None and len(rows) % region_every == 0:
                 check_region(region[2], region[0], region[1])
+            if step_limit is not None and (last_step_check[0] is None or O.iter - last_step_check[0] >= step_every):
+                last_step_check[0] = O.iter
+                check_step(step_limit)
             rows.append(row)
             if progress is not None and progress_of is not None:
                 progress.update(*progress_of(row))

@@ -14,7 +14,6 @@ compute nodes share with the submitting host (see docs/cluster.md).
 Whether a row succeeded is decided by :mod:`lib.sweep` from its result folder; the
 job states collected here only add detail to the failure messages.
 """
-import ast
 import os
 import re
 import shlex
@@ -23,6 +22,8 @@ import subprocess
 import sys
 import time
 
+from lib.sweep import literal
+
 SBATCH_ARGS_ENV = "SWEEP_SBATCH_ARGS"  # extra sbatch options (partition, account, time, ...)
 THREAD_COLUMNS = ("!OMP_NUM_THREADS", "!THREADS")  # yade-batch's columns for a row's thread count
 SKIPPED_COLUMNS = ("description",)  # names the row (run_name, logs); not a script parameter
@@ -30,15 +31,6 @@ SKIPPED_COLUMNS = ("description",)  # names the row (run_name, logs); not a scri
 
 class SlurmError(RuntimeError):
     """A SLURM command failed (the message holds its output)."""
-
-
-def literal(value, name, description):
-    """The Python value of a table cell; the engine passes cells as ``name=value`` words, so they must be literals."""
-    try:
-        return ast.literal_eval(value)
-    except (ValueError, SyntaxError):
-        raise SystemExit(f"sweep: row {description!r}: column {name!r} value {value!r} is not a Python literal; "
-                         "the slurm engine passes cells as name=value (quote strings: 'text')") from None
 
 
 def row_threads(header, row):

@@ -88,6 +88,36 @@ def read_table(path):
     return header, body
 
 
+def literal(value, name, description):
+    """The Python value of a table cell, which must be a literal.
+
+    YADE's ``readParamsFromTable`` evaluates every cell as Python (a cell
+    ``__import__('os').system(...)`` would run), and the slurm engine passes cells
+    as ``name=value`` words: both engines refuse anything but a literal.
+    """
+    try:
+        return ast.literal_eval(value)
+    except (ValueError, SyntaxError):
+        raise SystemExit(f"sweep: row {description!r}: column {name!r} value {value!r} is not a Python literal "
+                         "(quote strings: 'text'); a table's cells are evaluated as Python, so only literals "
+                         "are run") from None
+
+
+def check_literals(header, body):
+    """Every cell but the description and ``*`` (the script's default) a Python literal (:func:`literal`)."""
+    d = header.index("description")
+    for row in body:
+        for name, cell in zip(header, row):
+            if name != "description" and cell != "*":
+                literal(cell, name, row[d])
+
+
+def table_cell(text):
+    """``text`` as a table cell yade-batch keeps whole: a Python literal with no whitespace in it (yade-batch splits
+    rows on whitespace; a space becomes ``\\x20``, which the script's evaluation turns back into a space)."""
+    return "".join(f"\\x{ord(c):02x}" if c.isspace() else c for c in repr(text))
+
+
 def with_extra(header, body, extra):
     """Table with ``name=value`` columns added to (or replacing) every row."""
     header, body = list(header), [list(r) for r in body]
@@ -166,9 +196,10 @@ def prepare(table, results, extra=()):
     if "results_dir" in header:
         raise SystemExit("sweep: the table must not set results_dir (the sweep sets it)")
     body = resolve_repeats(header, body)
+    check_literals(header, body)
     header.append("results_dir")
     for r in body:
-        r.append(repr(results))
+        r.append(table_cell(results))
     return header, body
 
 
@@ -196,6 +227,16 @@ def report(results, experiment, header, body, indices, details=None):
     return failed
 
 
+def batch_script(script, logs):
+    """The script's path as yade-batch's jobs get it: yade-batch puts it into a shell command unquoted, so a path with
+    whitespace is given relative to the jobs' folder ``logs`` instead, and refused if that has whitespace too."""
+    for path in (os.path.join(ROOT, script), os.path.relpath(os.path.join(ROOT, script), logs)):
+        if not any(c.isspace() for c in path):
+            return path
+    raise SystemExit(f"sweep: the script's path {os.path.join(ROOT, script)!r} has whitespace, which yade-batch "
+                     f"cannot pass to its jobs; move the repository to a path without spaces")
+
+
 def run_local(header, body, indices, script, logs, jobs):
     """yade-batch on the rows ``indices`` (its exit status says nothing: the caller checks the rows)."""
     with tempfile.NamedTemporaryFile("w", suffix=".table", delete=False, dir=logs) as stream:
@@ -203,8 +244,9 @@ def run_local(header, body, indices, script, logs, jobs):
         for i in indices:
             stream.write(" ".join(body[i]) + "\n")
         full = stream.name
-    cmd = ["yade-batch", "-j", str(jobs), "--job-threads", "1", "--log", os.path.join(logs, "@.log"), full,
-           os.path.join(ROOT, script)]
+    # the table by its name in the jobs' folder: yade-batch hands its path to the jobs unquoted
+    cmd = ["yade-batch", "-j", str(jobs), "--job-threads", "1", "--log", os.path.join(logs, "@.log"),
+           os.path.basename(full), batch_script(script, logs)]
     print("sweep:", " ".join(shlex.quote(c) for c in cmd), flush=True)
     # yade-batch and its jobs in a process group of their own: a signal to the sweep ends all of them
     proc = subprocess.Popen(cmd, cwd=logs, stdout=subprocess.DEVNULL, start_new_session=True)
@@ -273,6 +315,8 @@ def run(table, script, experiment, results, jobs=2, extra=(), only=None, engine=
             print("sweep: nothing to run", flush=True)
             return []
     logs = os.path.join(results, experiment, "logs")
+    if engine == "local":
+        batch_script(script, logs)  # refused before anything is removed or run
     os.makedirs(logs, exist_ok=True)
     for i in indices:  # a stale folder from an earlier run must not pass for this one
         summary = os.path.join(results, experiment, body[i][d], "summary.json")

@@ -59,15 +59,21 @@ def test_the_committed_smoke_bed_carries_this_codes_cache_key(smoke):
         "and commit tests/fixtures/smoke_bed")
 
 
-def test_an_unreadable_cached_bed_is_settled_anew_and_a_bed_that_does_not_settle_stops(smoke, tmp_path):
-    # The session's smoke beds, cut short: one carries this code's key, so bed.py finds it, cannot read it
-    # and builds a fresh bed (the builder's own path, which the committed bed otherwise skips), which
-    # cannot settle in 2000 steps.
+@pytest.mark.parametrize("spoilt", ["archive", "description"])
+def test_an_unreadable_cached_bed_is_settled_anew_and_a_bed_that_does_not_settle_stops(smoke, tmp_path, spoilt):
+    # The session's smoke beds, their archive cut short or their description an empty JSON object (which
+    # once crashed the run with KeyError 'materials'): one carries this code's key, so bed.py finds it,
+    # cannot use it and builds a fresh bed (the builder's own path, which the committed bed otherwise
+    # skips), which cannot settle in 2000 steps.
     cache = tmp_path / "cache"
     cache.mkdir()
     for saved in (smoke["root"] / "cache").glob("bed-smoke-*.yade.gz"):
-        (cache / saved.name).write_bytes(saved.read_bytes()[:3000])
-        shutil.copy(f"{saved}.json", cache)
+        if spoilt == "archive":
+            (cache / saved.name).write_bytes(saved.read_bytes()[:3000])
+            shutil.copy(f"{saved}.json", cache)
+        else:
+            shutil.copy(saved, cache)
+            (cache / f"{saved.name}.json").write_text("{}")
     before = {f.name: f.read_bytes() for f in cache.iterdir()}
     out = run_yade("yade_scripts/bed.py", *SMOKE_BED_ARGS, f"cache_dir={cache}", f"results_dir={tmp_path}",
                    "run_name=stuck", "settle_max_steps=2000", timeout=300)

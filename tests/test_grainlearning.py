@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from calibration import grainlearning as gl
-from conftest import ROOT, requires_yade, run_yade
+from conftest import ROOT, SMOKE_BED_ARGS, requires_yade, run_yade
 from lib import knobs, observations
 
 SPECIMEN = gl.CONTRACTS["specimen"]
@@ -84,19 +84,69 @@ def test_the_reference_file_is_the_lab_curve_without_its_unloaded_start(tmp_path
     assert system["param_names"] == ["stiffness_strength_factor", "bond_ductility"]
     assert all(lo < hi for lo, hi in zip(system["param_min"], system["param_max"]))
     assert system["ctrl_name"] == "strain" and system["obs_names"] == ["stress_MPa"]
-    with pytest.raises(SystemExit, match="no observation writer"):
-        gl.contract("track")
     with pytest.raises(SystemExit, match="unknown experiment"):
         gl.contract("triaxial")
 
 
-def _gl_table(path, rows):
+def _gl_table(path, rows, experiment="specimen"):
     """A table as grainlearning.tools.write_to_table writes it: !OMP_NUM_THREADS description key, then the knobs."""
+    names = knobs.KNOBS[experiment]
     with open(path, "w") as stream:
-        stream.write("!OMP_NUM_THREADS description key stiffness_strength_factor bond_ductility \n")
-        for j, (k, d) in enumerate(rows):
-            stream.write(f" 1 specimen_Iter0_Sample{j} {j:9d} {k:20.10e} {d:20.10e} \n")
+        stream.write("!OMP_NUM_THREADS description key " + " ".join(names) + " \n")
+        for j, values in enumerate(rows):
+            stream.write(f" 1 {experiment}_Iter0_Sample{j} {j:9d} " + " ".join(f"{v:20.10e}" for v in values) + " \n")
     return str(path)
+
+
+def test_every_contract_has_its_scripts_knobs_bounds_from_their_homes_and_a_reference(tmp_path):
+    from calibration import loop
+    from lib import bed_ranges
+
+    for name, c in gl.CONTRACTS.items():
+        assert tuple(q.name for q in c.parameters) == knobs.KNOBS[name]
+        script = open(os.path.join(ROOT, c.script)).read()
+        for q in c.parameters:  # a flat numeric parameter of the script, with a neutral default
+            assert f"\n    {q.name}=0.0," in script or f"\n    {q.name}=1.0," in script, (name, q.name)
+            assert q.low < q.high
+            if q.name in loop.SWITCHES:
+                assert (q.low, q.high) == tuple(loop.SWITCHES[q.name].bounds)
+        ref = read_gl(gl.reference_file(c, str(tmp_path)))
+        assert list(ref) == [c.control, *c.observed]
+        assert len(ref[c.control]) >= 50 and np.all(np.diff(ref[c.control]) > 0)
+    assert (gl.CONTRACTS["resistance"].parameters[0].low, gl.CONTRACTS["resistance"].parameters[0].high) == \
+        bed_ranges.BALLAST_FRICTION_BOUNDS
+    # the track's reference leaves out the instants where a fitted velocity is below 5 % of its peak
+    track = read_gl(gl.reference_file(gl.CONTRACTS["track"], str(tmp_path)))
+    for column in gl.CONTRACTS["track"].observed:
+        v = np.abs(track[column])
+        assert v.min() > 0.05 * v.max()
+    assert 0.28 < track["time_s"][-1] <= 0.3 and len(track["time_s"]) < 301
+
+
+def test_reference_rows_keep_a_point_just_above_the_floor_and_drop_one_just_below():
+    frame = pd.DataFrame({"x": [0.0, 1.0, 2.0, 3.0, 4.0, 5.0], "y": [0.7, 0.0, -0.0499, -0.0501, -1.0, 0.5]})
+    assert list(observations.reference_rows(frame, "x", ["y"], 0.05)["x"]) == [3.0, 4.0, 5.0]
+    # floor 0: only zeros go, and the start (x = 0, where the model is not loaded) whatever its value
+    assert list(observations.reference_rows(frame, "x", ["y"])["x"]) == [2.0, 3.0, 4.0, 5.0]
+
+
+@pytest.mark.parametrize("value, overrides, ok", [
+    (0.0, {}, True), (0.4, {}, True), (1.0, {}, True), (0.7, {}, True),
+    (0.399, {}, False), (1.001, {}, False), (-0.1, {}, False), (0.7, {"ballast_friction": 0.6}, False),
+    (0.0, {"ballast_friction": 0.6}, True),
+])
+def test_the_ballast_friction_knob_replaces_the_calibrations_within_its_bounds(value, overrides, ok):
+    from lib import params as lp
+
+    cal = {"ballast_friction": 0.6 if overrides else 0.5, "other": 1.0}
+    p = {"ballast_friction": value, "calibration_overrides": overrides}
+    if not ok:
+        with pytest.raises(lp.ParameterError, match="ballast_friction"):
+            lp.bed_knob(p, cal)
+        return
+    out = lp.bed_knob(p, cal)
+    assert out["ballast_friction"] == (value if value else cal["ballast_friction"]) and out["other"] == 1.0
+    assert cal["ballast_friction"] in (0.5, 0.6)  # the input is left alone
 
 
 @requires_yade
@@ -155,3 +205,65 @@ def test_the_docs_script_calibrates_the_specimen_with_grainlearning(tmp_path):
         base = json.load(open(os.path.join(ROOT, "calibration", "specimen", "parameters.json")))
         assert cal["mortar_young_Pa"] == pytest.approx(p["stiffness_strength_factor"] * base["mortar_young_Pa"])
         assert cal["bond_ductility"] == pytest.approx(p["bond_ductility"])
+
+
+def _bed_words(smoke):
+    """The smoke bed's seed and cache as table cells (literals: the sweep refuses anything else)."""
+    return (*[w for w in SMOKE_BED_ARGS if not w.startswith("resolution=")], f"cache_dir={str(smoke['root'] / 'cache')!r}")
+
+
+def _series_on(run_dir, x, y, grid):
+    series = pd.read_csv(run_dir / "series.csv")
+    return np.interp(grid, series[x], series[y])
+
+
+@requires_yade
+def test_the_resistance_writes_its_observations_on_the_insitu_grid_with_its_knobs(smoke, tmp_path):
+    # one GrainLearning-layout row through the callback, on the smoke bed; the push was asked for 3 mm but
+    # runs on to the in-situ curve's 6 mm, so nothing is extrapolated
+    c = gl.CONTRACTS["resistance"]
+    obs = tmp_path / "iter0"
+    obs.mkdir()
+    table = _gl_table(tmp_path / "resistance_Iter0_Samples.txt", [(0.65, 0.5, 30.0)], "resistance")
+    calib = types.SimpleNamespace(system=types.SimpleNamespace(param_data_file=table, sim_data_sub_dir=str(obs)))
+    gl.callback(c, "smoke", str(tmp_path / "results"), jobs=1, extra=(*_bed_words(smoke), "max_displacement_mm=3"))(calib)
+    run = tmp_path / "results" / "resistance" / "resistance_Iter0_Sample0"
+    sim = read_gl(obs / "resistance_Iter0_Sample0_sim.txt")
+    ref = read_gl(gl.reference_file(c, str(tmp_path)))
+    np.testing.assert_allclose(sim["displacement_mm"], ref["displacement_mm"])
+    np.testing.assert_allclose(sim["resistance_kN"], _series_on(run, "displacement_mm", "resistance_kN",
+                                                                ref["displacement_mm"]), rtol=1e-6, atol=1e-6)
+    assert pd.read_csv(run / "series.csv")["displacement_mm"].max() >= 6.0
+    par = read_gl(obs / "resistance_Iter0_Sample0_param.txt")
+    assert [par[n][0] for n in knobs.KNOBS["resistance"]] == pytest.approx([0.65, 0.5, 30.0])
+    params = json.loads((run / "params.json").read_text())
+    assert params["bed_calibration"]["ballast_friction"] == pytest.approx(0.65)  # the knob reached the bed
+    assert json.loads((run / "summary.json").read_text())["ballast_friction"] == pytest.approx(0.65)
+    assert params["parameters"]["push_speed_m_s"] == pytest.approx(0.02)  # the contract's screening rate
+
+
+@requires_yade
+def test_the_track_writes_its_observations_on_table4s_grid_and_refuses_a_load_too_short(smoke, tmp_path):
+    c = gl.CONTRACTS["track"]
+    obs = tmp_path / "iter0"
+    obs.mkdir()
+    # a load shorter than Table 4's 0.3 s cannot give the observations: refused before the run
+    out = run_yade(c.script, *smoke["common"], f"results_dir={tmp_path / 'results'}", "observations='grainlearning'",
+                   f"obs_dir={str(obs)!r}", "cycles=2", timeout=120)
+    assert out.returncode == 2 and "'cycles'" in out.stderr and "0.3 s of Table 4" in out.stderr, out.stderr[-1500:]
+    table = _gl_table(tmp_path / "track_Iter0_Samples.txt", [(0.7, 0.1)], "track")
+    calib = types.SimpleNamespace(system=types.SimpleNamespace(param_data_file=table, sim_data_sub_dir=str(obs)))
+    gl.callback(c, "smoke", str(tmp_path / "results"), jobs=1, extra=_bed_words(smoke))(calib)
+    run = tmp_path / "results" / "track" / "track_Iter0_Sample0"
+    sim = read_gl(obs / "track_Iter0_Sample0_sim.txt")
+    ref = read_gl(gl.reference_file(c, str(tmp_path)))
+    assert list(sim) == ["time_s", *c.observed]
+    np.testing.assert_allclose(sim["time_s"], ref["time_s"])
+    for layer in ("sleeper", "ballast", "asphalt", "subgrade"):
+        np.testing.assert_allclose(sim[f"velocity_{layer}_m_s"],
+                                   _series_on(run, "time_s", f"{layer}_velocity_m_s", ref["time_s"]), rtol=1e-6, atol=1e-6)
+    par = read_gl(obs / "track_Iter0_Sample0_param.txt")
+    assert [par[n][0] for n in knobs.KNOBS["track"]] == pytest.approx([0.7, 0.1])
+    params = json.loads((run / "params.json").read_text())
+    assert params["bed_calibration"]["ballast_friction"] == pytest.approx(0.7)
+    assert params["parameters"]["ballast_viscous_damping"] == pytest.approx(0.1)

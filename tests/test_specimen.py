@@ -137,3 +137,14 @@ def test_a_run_driven_to_blow_up_fails_clearly_and_writes_no_summary(tmp_path):
     assert "simulation failed" in out.stderr
     assert not (tmp_path / "specimen" / "boom").exists()
     assert not any(p.name.endswith("summary.json") for p in tmp_path.rglob("*"))
+
+
+def test_a_step_past_its_limit_is_stopped_during_the_run(tmp_path):
+    # dt_safety=2.5 with the start-of-run refusal switched off: the specimen once ran to exit 0 with a
+    # peak of 0.78 MPa (4.16 stable). The stepper raises dt by <= 5 % per 50 steps from its default, so the
+    # step passes the stepper's own estimate after ~400 steps; re-checked during the run against the
+    # bound the start applies to dt_safety (1), it stops the run there
+    out = smoke(tmp_path, "run_name=fast", "dt_safety=2.5", "check_stable_dt=False")
+    assert out.returncode == 3, out.stdout[-1000:] + out.stderr[-1000:]
+    assert "x the critical step" in out.stderr and "stable below 1 x" in out.stderr, out.stderr[-1000:]
+    assert not (tmp_path / "specimen" / "fast").exists()

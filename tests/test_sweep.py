@@ -1,4 +1,5 @@
 """The sweep runner: every row's result is checked, since yade-batch exits 0 when a job fails."""
+import json
 import os
 import subprocess
 import sys
@@ -26,17 +27,35 @@ def test_extra_columns_replace_or_append():
 
 
 @requires_yade
-def test_a_failing_row_fails_the_sweep_and_is_named(tmp_path):
+def test_a_failing_row_fails_the_sweep_and_is_named_under_a_path_with_a_space(tmp_path):
+    # the results under a path with a space: yade-batch splits table cells on whitespace and passes the
+    # table's path to its jobs unquoted, which once failed every row (issue 27)
+    results = tmp_path / "my results"
     table = tmp_path / "two.table"
     table.write_text("description dt_safety\ngood 0.7\nboom 40\n")
     out = subprocess.run([sys.executable, "-m", "lib.sweep", str(table), "yade_scripts/specimen.py",
-                          "--experiment", "specimen", "--results", str(tmp_path / "results"), "resolution='smoke'"],
+                          "--experiment", "specimen", "--results", str(results), "resolution='smoke'"],
                          capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert out.returncode != 0
     assert "boom" in out.stderr and "FAILED" in out.stderr
     assert "'good'" not in out.stderr.split("row(s) failed")[-1]
-    assert os.path.exists(tmp_path / "results" / "specimen" / "good" / "summary.json")
-    assert not os.path.exists(tmp_path / "results" / "specimen" / "boom")
+    assert os.path.exists(results / "specimen" / "good" / "summary.json")
+    params = json.loads((results / "specimen" / "good" / "params.json").read_text())
+    assert params["parameters"]["results_dir"] == str(results)
+    assert not os.path.exists(results / "specimen" / "boom")
+
+
+def test_a_cell_that_is_not_a_literal_is_refused_before_any_run(tmp_path):
+    # YADE's readParamsFromTable evaluates cells: this one would create the file under the local engine
+    table = tmp_path / "t.table"
+    pwned = tmp_path / "pwned"
+    table.write_text(f"description seed\nx __import__('os').system('touch\\x20{pwned}')or-1\n")
+    with pytest.raises(SystemExit, match="column 'seed' value .* is not a Python literal"):
+        sweep.run(str(table), "yade_scripts/specimen.py", "specimen", str(tmp_path / "results"))
+    assert not pwned.exists() and not (tmp_path / "results").exists()
+    for cell in ("1", "'text'", "(1,2)", "*", "-3.5e-2"):  # just inside: literals and the default
+        sweep.check_literals(["description", "seed"], [["x", cell]])
+    assert sweep.table_cell("/a b\tc") == "'/a\\x20b\\tc'"
 
 
 def test_two_rows_of_one_description_are_refused_before_any_run(tmp_path):

@@ -219,7 +219,7 @@ try:
         max_steps=O.iter + int(3 * p["max_axial_strain"] / (strain_rate * O.dt)) + 1000,
         progress=runner.Progress("biaxial"), progress_of=progress_of,
         region=((-margin, -margin), (width0 + margin, height0 + margin), [O.bodies[c] for c in model["clumps"]]),
-        kinetic_limit_J=1e3 * total_mass * max(speed, 1e-6) ** 2)
+        kinetic_limit_J=1e3 * total_mass * max(speed, 1e-6) ** 2, step_limit=lp.STEPPER_SAFETY_MAX)
 except runner.BlowUp as exc:
     print(f"biaxial: simulation failed: {exc}", file=sys.stderr)
     sys.exit(3)

@@ -91,11 +91,14 @@ readParamsFromTable(
     bed_calibration="calibration/bed/parameters.json",
     asphalt_calibration="calibration/bed/asphalt_layer_parameters.json",  # the bond model the shipped beds were settled with
     calibration_overrides={},  # {name: value} on top of the bed calibration file
+    ballast_friction=0.0,  # knob (lib/knobs.py): the ballast's contact friction; 0 = the bed calibration's
     rail_panel_load_kN=0.0,  # switch (issue 6), off in the paper's baseline: dead load of rails and fastenings per sleeper
     shoulder_pressure_coefficient=0.0,  # switch (issue 6), off in the baseline: K of the shoulder ballast on the end faces
     shoulder_mobilisation_mm=1.0,  # slip over which the end-face friction is mobilised (tanh scale)
     sleeper_uplift_stiffness_kN_mm=0.0,  # switch, off in the baseline: the rails' restraint of the pushed sleeper's uplift
     vtk=False,  # VTK output of particles and contact forces (ParaView), like Figures 10-11
+    observations="",  # '' | 'grainlearning': also write <run>_sim.txt / _param.txt on the in-situ curve's displacements
+    obs_dir="",  # folder for the observation files (observations='grainlearning')
     cache_dir="results/cache",  # settled beds
     results_dir="results",
     run_name="",  # default: the batch description, else <resolution>-t<cm>-seed<seed>
@@ -110,7 +113,7 @@ from analysis import resistance as fit_eq1
 from analysis.figures import resistance_figure
 from lib import bed, bed_ranges, bed_switches
 from lib import params as lp
-from lib import monitors, planar_rotation, results, runner, shoulder, slots, vtk_forces
+from lib import knobs, monitors, observations, planar_rotation, results, runner, shoulder, slots, vtk_forces
 
 
 def validate(p):
@@ -120,7 +123,7 @@ def validate(p):
     lp.positive(p, "asphalt_thickness_m", "push_speed_m_s", "max_displacement_mm", "sample_displacement_mm",
                 "settle_unbalanced", "settle_velocity_m_s", "dt_safety", "run_dt_safety")
     lp.stable_step(p, "dt_safety", lp.STEPPER_SAFETY_MAX, "YADE's stepper's safety coefficient")
-    lp.stable_step(p, "run_dt_safety", lp.central_difference_limit(), "the central-difference limit 2 sqrt(m/k) over the stepper's sqrt(m/k)")
+    lp.stable_step(p, "run_dt_safety", lp.central_difference_limit(), "the stable limit measured on the beds, ~2 x the stepper's critical step; lib/params.central_difference_limit")
     lp.non_negative(p, "local_damping", "rail_panel_load_kN")
     lp.positive(p, "shoulder_mobilisation_mm")
     lo, hi = shoulder.PRESSURE_COEFFICIENT_BOUNDS
@@ -134,8 +137,13 @@ def validate(p):
     lp.require(p["local_damping"] < 1, "local_damping", f"must be < 1, got {p['local_damping']}")
     lp.require(p["asphalt_thickness_m"] <= 0.5, "asphalt_thickness_m", f"must be <= 0.5 m, got {p['asphalt_thickness_m']}")
     lp.require(p["push_speed_m_s"] <= 0.5, "push_speed_m_s", f"must be <= 0.5 m/s (quasi-static), got {p['push_speed_m_s']}")
+    try:
+        observations.check(p["observations"], p["obs_dir"])
+    except observations.ObservationError as exc:
+        raise lp.ParameterError(str(exc)) from None
     bed_cal = lp.load_calibration(p["bed_calibration"], "bed_calibration", results.repo_root(),
                                   p["calibration_overrides"])
+    bed_cal = lp.bed_knob(p, bed_cal)
     bed.check_calibration(bed_cal)
     return bed_cal, lp.load_calibration(p["asphalt_calibration"], "asphalt_calibration", results.repo_root())
 
@@ -221,21 +229,26 @@ def sample():
             "uplift_restraint_kN": uplift_force_kN() if uplift_force_kN else 0.0}
 
 
+# with observations for a calibration tool the push goes on until it covers the in-situ curve's displacements
+insitu = pd.read_csv(os.path.join(results.repo_root(), observations.REFERENCE_CURVES["resistance"]))
+end_mm = max(p["max_displacement_mm"], float(insitu["displacement_mm"].max()) if p["observations"] else 0.0)
+
+
 def finished(rows):
-    return rows[-1]["displacement_mm"] >= p["max_displacement_mm"]
+    return rows[-1]["displacement_mm"] >= end_mm
 
 
 def progress_of(row):
-    return f"y {row['displacement_mm']:.2f} mm Q {row['resistance_kN']:.2f} kN", row["displacement_mm"] / p["max_displacement_mm"]
+    return f"y {row['displacement_mm']:.2f} mm Q {row['resistance_kN']:.2f} kN", row["displacement_mm"] / end_mm
 
 
 loop_start = time.time()
 try:
     rows = runner.run_sampled(
         sample, finished, sample_steps,
-        max_steps=O.iter + int(3 * p["max_displacement_mm"] * 1e-3 / (p["push_speed_m_s"] * O.dt)) + 1000,
+        max_steps=O.iter + int(3 * end_mm * 1e-3 / (p["push_speed_m_s"] * O.dt)) + 1000,
         progress=runner.Progress("resistance"), progress_of=progress_of,
-        region=(*runner.bed_region(model), runner.free_bodies()))
+        region=(*runner.bed_region(model), runner.free_bodies()), step_limit=lp.central_difference_limit())
 except runner.BlowUp as exc:
     print(f"resistance: simulation failed: {exc}", file=sys.stderr)
     if vtk_dir:
@@ -244,7 +257,6 @@ except runner.BlowUp as exc:
 loop_time = time.time() - loop_start
 
 series = pd.DataFrame(rows)
-insitu = pd.read_csv(os.path.join(results.repo_root(), "calibration/resistance/insitu_curve.csv"))
 fitted = series[series["displacement_mm"] > 0]
 try:
     fit = fit_eq1.fit_resistance(fitted["displacement_mm"], fitted["resistance_kN"])
@@ -300,6 +312,12 @@ with results.RunFolder(p["results_dir"], "resistance", run_name) as out:
     resistance_figure(series, insitu, fit, out.file("resistance.png"), title=f"resistance {run_name}")
     if vtk_dir:
         os.replace(vtk_dir, out.file("vtk"))
+    if p["observations"]:  # last in the folder: a failure here leaves no results either
+        observations.write_or_exit(
+            "resistance", p["obs_dir"], run_name, "displacement_mm",
+            observations.reference_rows(insitu, "displacement_mm", ["resistance_kN"])["displacement_mm"],
+            {"resistance_kN": (series["displacement_mm"], series["resistance_kN"])},
+            {name: p[name] for name in knobs.KNOBS["resistance"]})
 print(f"resistance: Q(2 mm) {summary['resistance_at_2mm_kN']:.2f} kN, peak {summary['peak_resistance_kN']:.2f} kN; "
       f"R2 vs measured {versus['r2_vs_measured']:.3f}, r {versus['correlation_vs_measured']:.3f}, RMSE {versus['rmse_vs_measured_kN']:.2f} kN; "
       f"{summary['steps']} steps in {summary['wall_time_s']:.1f} s -> {out.final}")

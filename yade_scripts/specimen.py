@@ -146,7 +146,7 @@ if p["bench_bare_steps"]:
                                  "steps": p["bench_bare_steps"], "bodies": model["n_fine"] + model["n_coarse"],
                                  "dt_s": O.dt, "pwave_dt_s": utils.PWaveTimeStep()}))
     sys.exit(0)
-lab = pd.read_csv(os.path.join(results.repo_root(), "calibration/specimen/lab_curve.csv"))
+lab = pd.read_csv(os.path.join(results.repo_root(), observations.REFERENCE_CURVES["specimen"]))
 lab_peak_strain = float(lab["strain"][lab["stress_MPa"].idxmax()])
 # with observations for a calibration tool the run goes on until it covers the lab curve's strains
 obs_end_strain = float(lab["strain"].max()) if p["observations"] else 0.0
@@ -196,7 +196,8 @@ try:
         sample, finished, sample_steps, max_steps=int(5 * p["max_strain"] / (p["strain_rate"] * O.dt)) + 1000,
         progress=runner.Progress("specimen"), progress_of=progress_of,
         region=((-margin, -margin), (spec.WIDTH_M + margin, spec.HEIGHT_M + margin), runner.free_bodies()),
-        kinetic_limit_J=1e3 * max(1e-9, platen_speed ** 2 * sum(b.state.mass for b in O.bodies)))
+        kinetic_limit_J=1e3 * max(1e-9, platen_speed ** 2 * sum(b.state.mass for b in O.bodies)),
+        step_limit=lp.STEPPER_SAFETY_MAX, step_every=500)  # its stepper keeps dt at dt_safety x its estimate
 except runner.BlowUp as exc:
     print(f"specimen: simulation failed: {exc}", file=sys.stderr)
     sys.exit(3)
@@ -244,18 +245,13 @@ with results.RunFolder(p["results_dir"], "specimen", run_name) as out:
         "sample_steps_at_end": sample_steps()}, "provenance": results.provenance()})
     out.write_json("summary.json", summary)
     specimen_figure(series, lab, fit, out.file("specimen.png"), title=f"specimen {run_name}")
-if p["observations"]:  # after the results: a run that failed before here writes none
-    grid = observations.reference_rows(lab, ["stress_MPa"])["strain"]
-    try:
-        observations.write_grainlearning(
-            p["obs_dir"], run_name, "strain", grid,
+    if p["observations"]:  # last in the folder: a failure here leaves no results either
+        observations.write_or_exit(
+            "specimen", p["obs_dir"], run_name, "strain",
+            observations.reference_rows(lab, "strain", ["stress_MPa"])["strain"],
             # at zero strain the platens have not moved: zero stress (the first sample is a step later)
-            {"stress_MPa": observations.on_grid(np.r_[0.0, series["strain"]], np.r_[0.0, series["stress_MPa"]],
-                                                grid)},
-            {name: p[name] for name in knobs.SPECIMEN_DEFAULTS})
-    except (observations.ObservationError, OSError) as exc:
-        print(f"specimen: cannot write the observations: {exc}", file=sys.stderr)
-        sys.exit(3)
+            {"stress_MPa": (np.r_[0.0, series["strain"]], np.r_[0.0, series["stress_MPa"]])},
+            {name: p[name] for name in knobs.KNOBS["specimen"]})
 print(f"specimen: peak {fit['peak_stress_MPa']:.3f} MPa at strain {fit['strain_at_peak']:.4f}; "
       f"R2 vs lab {versus_lab['r2_pre_peak']:.3f} / {versus_lab['r2_post_peak']:.3f}; "
       f"{O.iter} steps in {summary['wall_time_s']:.1f} s -> {out.final}")

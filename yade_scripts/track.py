@@ -37,8 +37,8 @@ the period used is summary.json's ``sample_period_s``).
 Timestep: fixed at ``run_dt_safety`` x the critical step of YADE's
 GlobalStiffnessTimeStepper on the settled bed (``dt_safety`` is the fresh bed's
 settling margin and keys the settled beds). The stepper's estimate is
-sqrt(m/k) per degree of freedom (set by the rotation of the smallest ballast
-clumps); the central-difference limit of one such oscillator is 2 sqrt(m/k). It
+1.41044 sqrt(m/k) per body and degree of freedom (set by the rotation of the
+smallest ballast clumps; lib/runner.critical_step_s writes its rule out). It
 does not fall under the load: through one Eq. 2 cycle on the 16 cm default bed
 it stayed at 1.640e-5 s (checked every 50 steps, the load up to 120 kN).
 Measured limit (one Eq. 2 cycle to 120 kN at a fixed dt, 2026-12-18): stable at
@@ -46,7 +46,9 @@ Measured limit (one Eq. 2 cycle to 120 kN at a fixed dt, 2026-12-18): stable at
 particle escaped within 500-1200 steps on the 8 and 24 cm beds (and on the
 unloaded 16 cm bed). The 16 cm bed of another packing (seed 2, estimate
 1.38e-5 s) likewise: stable at 1.8 x, a particle escaped at 2.2 x. So the
-limit is ~2 x, as for one oscillator, and the default 1.2 is 0.55-0.67 of it
+limit is ~2 x the estimate, and the default 1.2 is 0.55-0.67 of it; the run stops
+(exit 3) if its fixed step reaches that limit over the estimate re-made during the run
+(lib/runner.check_step, every 10 samples)
 (contact dashpots lower it: see Damping). For
 what the study reads (up to 5 kHz) omega dt <= 2 pi 5000 x 1.97e-5 = 0.62 on the
 16 cm bed: a central-difference period error of (omega dt)^2 / 24 <= 1.6 %. The
@@ -111,6 +113,9 @@ readParamsFromTable(
     bed_calibration="calibration/bed/parameters.json",
     asphalt_calibration="calibration/bed/asphalt_layer_parameters.json",  # the bond model the shipped beds were settled with
     calibration_overrides={},  # {name: value} on top of the bed calibration file
+    ballast_friction=0.0,  # knob (lib/knobs.py): the ballast's contact friction; 0 = the bed calibration's
+    observations="",  # '' | 'grainlearning': also write <run>_sim.txt / _param.txt on Table 4's time grid
+    obs_dir="",  # folder for the observation files (observations='grainlearning')
     cache_dir="results/cache",  # settled beds
     results_dir="results",
     experiment="track",  # results/<experiment>/<run>
@@ -126,7 +131,8 @@ from analysis import track as track_analysis
 from analysis.figures import track_figure
 from lib import bed, bed_switches, monitors
 from lib import params as lp
-from lib import planar_rotation, results, runner, slots
+from lib import knobs, observations, planar_rotation, results, runner, slots
+from calibration.track import table4
 from loads import eq2
 from loads.fileformat import LoadFileError, read_load_history
 
@@ -153,7 +159,7 @@ def validate(p):
                 "sample_period_s", "monitor_radius_m", "settle_unbalanced", "settle_velocity_m_s", "dt_safety", "run_dt_safety")
     lp.stable_step(p, "dt_safety", lp.STEPPER_SAFETY_MAX, "YADE's stepper's safety coefficient")
     # the run's step is cut by the dashpots' own factor sqrt(1 + xi^2) - xi below, so the undamped limit holds
-    lp.stable_step(p, "run_dt_safety", lp.central_difference_limit(), "the central-difference limit 2 sqrt(m/k) over the stepper's sqrt(m/k)")
+    lp.stable_step(p, "run_dt_safety", lp.central_difference_limit(), "the stable limit measured on the beds, ~2 x the stepper's critical step; lib/params.central_difference_limit")
     lp.non_negative(p, "local_damping", "ballast_viscous_damping")
     lp.require(p["ballast_viscous_damping"] <= 1, "ballast_viscous_damping",
                f"must be <= 1 (critical damping), got {p['ballast_viscous_damping']}")
@@ -180,8 +186,18 @@ def validate(p):
         t, f = history.time_s[keep] - history.time_s[keep][0], history.force_kN[keep]
         # ramp in over RAMP_S, so that the bed is not struck by a step at the window's start
         f = f * np.clip(t / RAMP_S, 0.0, 1.0)
+    try:
+        observations.check(p["observations"], p["obs_dir"])
+    except observations.ObservationError as exc:
+        raise lp.ParameterError(str(exc)) from None
+    if p["observations"]:  # the observations are the run's own record: it must span Table 4's three cycles
+        grid_end = float(table4.time_grid()[-1])
+        lp.require(float(t[-1]) >= grid_end - 1e-12, "cycles" if p["load"] == "eq2" else "load_window_s",
+                   f"the load lasts {float(t[-1]):.4g} s, shorter than the {grid_end:g} s of Table 4's reference "
+                   f"the observations are written on")
     bed_cal = lp.load_calibration(p["bed_calibration"], "bed_calibration", results.repo_root(),
                                   p["calibration_overrides"])
+    bed_cal = lp.bed_knob(p, bed_cal)
     bed.check_calibration(bed_cal)
     asphalt_cal = lp.load_calibration(p["asphalt_calibration"], "asphalt_calibration", results.repo_root())
     return (t, f, history.metadata), bed_cal, asphalt_cal
@@ -258,7 +274,7 @@ try:
     rows = runner.run_sampled(
         sample, finished, sample_steps, max_steps=O.iter + int(2 * duration / O.dt) + 1000,
         progress=runner.Progress("track"), progress_of=progress_of,
-        region=(*runner.bed_region(model), runner.free_bodies()))
+        region=(*runner.bed_region(model), runner.free_bodies()), step_limit=lp.central_difference_limit(xi))
 except runner.BlowUp as exc:
     print(f"track: simulation failed: {exc}", file=sys.stderr)
     sys.exit(3)
@@ -301,6 +317,14 @@ with results.RunFolder(p["results_dir"], p["experiment"], run_name) as out:
                                    "provenance": results.provenance()})
     out.write_json("summary.json", summary)
     track_figure(series, monitors.LAYERS, out.file("track.png"), title=f"{p['experiment']} {run_name}")
+    if p["observations"]:  # last in the folder: a failure here leaves no results either
+        observations.write_or_exit(
+            "track", p["obs_dir"], run_name, "time_s",
+            observations.reference_rows(table4.reference_curves(), "time_s", table4.reference_columns(),
+                                        table4.CALIBRATION_FLOOR_FRACTION)["time_s"],
+            {column: (series["time_s"], series[f"{layer}_velocity_m_s"])
+             for layer, column in zip(table4.TABLE4, table4.reference_columns())},
+            {name: p[name] for name in knobs.KNOBS["track"]})
 sl = summary["layers"]["sleeper"]
 print(f"track: sleeper peak displacement {sl['peak_displacement_mm']:.3f} mm, peak velocity {sl['peak_velocity_m_s']:.3g} m/s; "
       f"{summary['steps']} steps in {summary['wall_time_s']:.1f} s -> {out.final}")

@@ -70,11 +70,21 @@ def reference_curve(location, time_s=None):
     return sinusoid_model(t, a, f)
 
 
+# Share of a column's peak below which a reference point is left out of a calibration tool's grid
+# (lib/observations.reference_rows): the fitted velocities touch 0 once per cycle.
+CALIBRATION_FLOOR_FRACTION = 0.05
+
+
+def reference_columns():
+    """The velocity columns of :func:`reference_curves`, one per Table 4 location."""
+    return [f"velocity_{loc}_m_s" for loc in TABLE4]
+
+
 def reference_curves(time_s=None):
     """All four fitted curves as a DataFrame: time_s, velocity_<location>_m_s."""
     t = time_grid() if time_s is None else np.asarray(time_s, float)
     data = {"time_s": t}
-    data.update({f"velocity_{loc}_m_s": reference_curve(loc, t) for loc in TABLE4})
+    data.update({column: reference_curve(loc, t) for loc, column in zip(TABLE4, reference_columns())})
     return pd.DataFrame(data)
 
 
