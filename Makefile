@@ -317,7 +317,7 @@ $(GL_VENV)/.made: calibration/grainlearning-requirements.txt
 	$(PY) -m venv --system-site-packages $(GL_VENV)
 	$(GL_VENV)/bin/pip install -q -r calibration/grainlearning-requirements.txt
 	touch $@
-calibrate-bayes: deps gl-venv
+calibrate-bayes: deps gl-venv shipped-beds
 	$(GL_VENV)/bin/python -m calibration.grainlearning --experiment $(EXPERIMENT) --resolution $(RESOLUTION) \
 	    --samples $(GL_SAMPLES) --iterations $(GL_ITERATIONS) --jobs $(JOBS) --results $(RESULTS)
 
