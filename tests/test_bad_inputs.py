@@ -78,7 +78,8 @@ def _cli_cases(tmp):
         (["fit-stress-strain", f"{tmp}/back.csv"], "back.csv"),
         (["fit-stress-strain", f"{tmp}/huge_ss.csv"], "huge_ss.csv"),
         (["fit-resistance", f"{tmp}/huge_r.csv"], "huge_r.csv"),
-        (["report", "--out", f"{tmp}/a_file/report"], "a_file"),
+        (["report", "--results", os.path.join(ROOT, "tests", "fixtures", "report_results"), "--out",
+          f"{tmp}/a_file/report"], "a_file"),
     ]
 
 
