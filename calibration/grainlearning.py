@@ -163,26 +163,32 @@ def posterior(calibration):
     Returns
     -------
     dict
-        ``parameters``: {name: {mean, sd, low, high, unit, pinned}} (``pinned``: SD below
-        ``PINNED_FRACTION`` of the searched range), ``samples``: rows of parameter values with
-        their posterior weight, ``most_probable``: the sample of largest weight.
+        ``parameters``: {name: {mean, sd, low, high, pinned}} (``pinned``: SD below
+        ``calibration.loop.PINNED_FRACTION`` of the searched range, from at least
+        ``MIN_EFFECTIVE_SAMPLES`` effective samples), ``effective_sample_size``: 1 / sum(w^2) of the
+        weights, ``samples``: rows of parameter values with their posterior weight, ``most_probable``:
+        the sample of largest weight.
     """
     system = calibration.system
     weights = np.asarray(calibration.inference.posterior, float)
+    weights = weights / weights.sum()
     data = np.asarray(system.param_data, float)
     mean = weights @ data
     sd = np.sqrt(weights @ (data - mean) ** 2)
+    ess = float(1.0 / np.sum(weights ** 2))
     out = {}
     for i, name in enumerate(system.param_names):
         low, high = system.param_min[i], system.param_max[i]
         out[name] = {"mean": float(mean[i]), "sd": float(sd[i]), "low": float(low), "high": float(high),
-                     "pinned": bool(sd[i] < PINNED_FRACTION * (high - low))}
+                     "pinned": bool(sd[i] < loop.PINNED_FRACTION * (high - low) and ess >= MIN_EFFECTIVE_SAMPLES)}
     samples = [dict(zip(system.param_names, map(float, row)), weight=float(w)) for row, w in zip(data, weights)]
-    return {"parameters": out, "samples": samples,
+    return {"parameters": out, "effective_sample_size": ess, "samples": samples,
             "most_probable": dict(zip(system.param_names, map(float, data[int(np.argmax(weights))])))}
 
 
-PINNED_FRACTION = 0.2  # a parameter is pinned by the data when its posterior SD is below this share of its range
+# A posterior that rests on one sample (its weight near 1) has a small SD because the others weigh nothing,
+# not because the data narrow the parameter: "pinned" needs at least two effective samples.
+MIN_EFFECTIVE_SAMPLES = 2.0
 
 
 def figure(post, path):
@@ -257,6 +263,8 @@ def main(argv=None):
     for name, q in post["parameters"].items():
         print(f"calibrate-bayes: {name} = {q['mean']:.4g} ± {q['sd']:.2g} ({'pinned' if q['pinned'] else 'not pinned'} "
               f"by the data in [{q['low']:g}, {q['high']:g}])")
+    print(f"calibrate-bayes: the posterior rests on {post['effective_sample_size']:.2f} effective samples of "
+          f"{len(post['samples'])}")
     print(f"calibrate-bayes: wrote {out}")
     return 0
 

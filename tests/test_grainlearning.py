@@ -267,3 +267,19 @@ def test_the_track_writes_its_observations_on_table4s_grid_and_refuses_a_load_to
     params = json.loads((run / "params.json").read_text())
     assert params["bed_calibration"]["ballast_friction"] == pytest.approx(0.7)
     assert params["parameters"]["ballast_viscous_damping"] == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize("weights, pinned", [
+    ([0.5, 0.5, 0.0, 0.0], True),            # two effective samples: at the edge
+    ([0.52, 0.48, 0.0, 0.0], False),         # 1 / (0.52^2 + 0.48^2) = 1.997: just below it
+    ([0.97, 0.01, 0.01, 0.01], False),       # one sample carries it
+])
+def test_a_posterior_resting_on_one_sample_pins_nothing(weights, pinned):
+    # the weight on two samples close together: an SD far below 20 % of the 0-1 range in every case
+    data = [[0.50, 0.30], [0.51, 0.31], [0.1, 0.9], [0.9, 0.1]]
+    system = types.SimpleNamespace(param_names=["a", "b"], param_min=[0.0, 0.0], param_max=[1.0, 1.0], param_data=data)
+    post = gl.posterior(types.SimpleNamespace(system=system, inference=types.SimpleNamespace(posterior=weights)))
+    assert post["effective_sample_size"] == pytest.approx(1.0 / sum(w * w for w in weights))
+    assert all(q["sd"] < 0.2 for q in post["parameters"].values())
+    assert all(q["pinned"] == pinned for q in post["parameters"].values()), post
+    assert [post["parameters"][n]["mean"] for n in ("a", "b")] == pytest.approx(np.array(weights) @ np.array(data))
