@@ -8,6 +8,7 @@ failed run writes none) and whole: both files are written under temporary names 
 No YADE and no grainlearning import here: yade runs Debian's interpreter, not GrainLearning's venv.
 """
 import os
+import sys
 
 import numpy as np
 
@@ -124,8 +125,6 @@ def write_or_exit(who, obs_dir, description, control_name, grid, runs, parameter
     last thing inside its results folder's ``with`` block: a failure is one line on stderr and exit 3,
     which removes the unfinished results folder too, so a sweep counts the run as failed.
     """
-    import sys
-
     try:
         observed = {name: on_grid(x, y, grid) for name, (x, y) in runs.items()}
         return write_grainlearning(obs_dir, description, control_name, grid, observed, parameters)

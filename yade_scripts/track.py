@@ -48,7 +48,7 @@ unloaded 16 cm bed). The 16 cm bed of another packing (seed 2, estimate
 1.38e-5 s) likewise: stable at 1.8 x, a particle escaped at 2.2 x. So the
 limit is ~2 x the estimate, and the default 1.2 is 0.55-0.67 of it; the run stops
 (exit 3) if its fixed step reaches that limit over the estimate re-made during the run
-(lib/runner.check_step, every 10 samples)
+(lib/runner.check_step, every 2000 steps)
 (contact dashpots lower it: see Damping). For
 what the study reads (up to 5 kHz) omega dt <= 2 pi 5000 x 1.97e-5 = 0.62 on the
 16 cm bed: a central-difference period error of (omega dt)^2 / 24 <= 1.6 %. The
