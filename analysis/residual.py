@@ -108,6 +108,7 @@ import numpy as np
 from scipy import interpolate, ndimage, optimize, signal, stats
 
 from analysis.io import AnalysisInputError, read_columns, write_json
+from analysis.stress_strain import r_squared
 
 # Required BIC improvement for a candidate with more parameters (see docstring).
 BIC_MARGIN = 10.0
@@ -820,13 +821,6 @@ def rivals(candidates, chosen, margin=None):
     return [name for name, c in candidates.items()
             if name not in ("none", chosen)
             and c["bic"] < none_bic - margin and c["bic"] < chosen_bic + margin]
-
-
-def r_squared(m, prediction):
-    """R^2 = 1 - SS_res / SS_tot of the measured curve explained by ``prediction``."""
-    ss_tot = float(np.sum((m - m.mean()) ** 2))
-    ss_res = float(np.sum((m - prediction) ** 2))
-    return 1.0 - ss_res / ss_tot if ss_tot > 0 else float("nan")
 
 
 # --------------------------------------------------------------------------

@@ -35,6 +35,8 @@ no test can tell it from them (:func:`signature_overlap` measures such overlaps)
 """
 import numpy as np
 
+from analysis.paper import value
+
 NOISE_FRACTION = 0.01
 N_OUTLIERS = 3
 NOISE_KINDS = ("white", "ar1", "hetero", "outliers")
@@ -47,7 +49,7 @@ def specimen_stress(strain):
     peak, eps_p = 5.4, 0.06
     u = np.asarray(strain, float) / eps_p
     rise = peak * (2 * u - u ** 2)
-    soft = peak * np.maximum(u, 1.0) ** -1.14
+    soft = peak * np.maximum(u, 1.0) ** -value("specimen.post_m_lab")
     return np.where(u <= 0, 0.0, np.where(u <= 1, rise, soft))
 
 

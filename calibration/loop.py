@@ -78,6 +78,7 @@ sys.path.insert(0, ROOT)
 from analysis import residual  # noqa: E402
 from analysis.figures import loop_figure  # noqa: E402
 from analysis.io import read_columns, write_csv, write_json  # noqa: E402
+from analysis.stress_strain import r_squared  # noqa: E402
 from lib import bed_ranges, shoulder, sweep  # noqa: E402
 
 
@@ -285,7 +286,7 @@ def _error(m, s, mask):
     """Error of curve ``s`` against ``m`` on the points of ``mask`` that ``s`` covers."""
     use = mask & np.isfinite(s)
     r = m[use] - s[use]
-    return {"rmse": float(np.sqrt(np.mean(r ** 2))), "r2": residual.r_squared(m[use], s[use]),
+    return {"rmse": float(np.sqrt(np.mean(r ** 2))), "r2": r_squared(m[use], s[use]),
             "rss": float(np.sum(r ** 2)), "n": int(use.sum())}
 
 

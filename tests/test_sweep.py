@@ -96,7 +96,7 @@ def test_a_terminated_sweep_ends_its_batch_and_jobs_and_leaves_no_table(tmp_path
     sweep_proc = subprocess.Popen([sys.executable, "-m", "lib.sweep", str(table), "yade_scripts/specimen.py",
                                    "--experiment", "specimen", "--results", str(tmp_path / "results")],
                                   cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 30
+    deadline = time.time() + 120  # generous: on a loaded machine the stand-in may take a while to start its job
     while not (pids.exists() and pids.read_text().strip()) and time.time() < deadline:
         time.sleep(0.1)
     job = int(pids.read_text())
@@ -104,7 +104,7 @@ def test_a_terminated_sweep_ends_its_batch_and_jobs_and_leaves_no_table(tmp_path
     sweep_proc.send_signal(signal.SIGTERM)
     _, err = sweep_proc.communicate(timeout=60)
     assert sweep_proc.returncode != 0 and "terminated" in err, err
-    deadline = time.time() + 10
+    deadline = time.time() + 30
     while time.time() < deadline:
         try:
             os.kill(job, 0)

@@ -20,12 +20,12 @@ import pandas as pd
 from scipy import optimize
 
 from analysis import io
+from analysis.paper import eq1_fit
 from analysis.resistance import resistance_model
 
-# Paper, Sec. 2.2: fit of the in-situ measurement (Q0 kN, B, Z, C, N).
-MEASURED_FIT = (8.59, 17.55, 1.0, 30.01, 4.0 / 3.0)
-# Paper, Sec. 2.2: fit of its PFC2D simulation, for comparison.
-SIMULATED_FIT = (2.63, 13.01, 1.0, 27.26, 4.0 / 3.0)
+# Paper, Sec. 2.2 (analysis/paper.py): fit of the in-situ measurement, and of its PFC2D simulation for comparison.
+MEASURED_FIT = eq1_fit("meas")
+SIMULATED_FIT = eq1_fit("sim")
 Y_MAX_MM = 6.0      # assumed validity range of the fit (the paper states none)
 STEP_MM = 0.1
 HERE = os.path.dirname(os.path.abspath(__file__))

@@ -29,11 +29,13 @@ import pandas as pd
 from scipy import optimize
 
 from analysis import io
+from analysis.paper import value
 from analysis.stress_strain import post_peak_model, pre_peak_model
 
-PEAK_STRESS_MPA = 5.37
-PRE_PEAK_KPA = (88195.0, -1.32, 5.78)  # A, B, C with sigma in kPa, eps a ratio
-POST_PEAK_M = 1.14
+# The paper's numbers (analysis/paper.py): Sec. 2.1 and Table 1's laboratory fits
+PEAK_STRESS_MPA = value("specimen.peak_lab")
+PRE_PEAK_KPA = tuple(value(f"specimen.pre_{k}_lab") for k in "ABC")  # sigma in kPa, eps a ratio
+POST_PEAK_M = value("specimen.post_m_lab")
 END_FRACTION = 0.5
 HERE = os.path.dirname(os.path.abspath(__file__))
 

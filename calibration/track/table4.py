@@ -24,19 +24,15 @@ import numpy as np
 import pandas as pd
 
 from analysis import io
+from analysis.paper import LAYERS, value
 from analysis.track import sinusoid_model
 
-# Paper, Table 4: location -> (A m/s, f Hz, R^2 of the paper's fit).
-TABLE4 = {
-    "sleeper": (0.49, 9.95, 0.997),
-    "ballast": (0.44, 9.55, 0.917),
-    "asphalt": (0.26, 9.37, 0.908),
-    "subgrade": (0.16, 8.89, 0.907),
-}
+# Paper, Table 4 (analysis/paper.py): location -> (A m/s, f Hz, R^2 of the paper's fit).
+TABLE4 = {loc: (value(f"table4.A_{loc}"), value(f"table4.f_{loc}"), value(f"table4.r2_{loc}")) for loc in LAYERS}
 # Paper, Sec. 3.1 text: velocity peaks (m/s); none is given for the sleeper.
-REPORTED_PEAKS_M_S = {"ballast": 1.15, "asphalt": 0.89, "subgrade": 0.65}
-LOAD_FREQUENCY_HZ = 10.0       # Eq. 2
-N_CYCLES = 3                   # "three train loading cycles"
+REPORTED_PEAKS_M_S = {loc: value(f"velocity.peak_{loc}") for loc in LAYERS[1:]}
+LOAD_FREQUENCY_HZ = value("setup.eq2_f")       # Eq. 2
+N_CYCLES = int(value("setup.eq2_cycles"))      # "three train loading cycles"
 DURATION_S = N_CYCLES / LOAD_FREQUENCY_HZ
 SAMPLE_RATE_HZ = 1000.0
 HERE = os.path.dirname(os.path.abspath(__file__))
