@@ -13,7 +13,7 @@ ENGINE ?= local
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-pytest-xdist python3-venv
 RESULTS := results
 
-.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench residual-survey calibrate-bayes gl-venv lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
+.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench residual-survey calibrate-bayes gl-venv mutation-yade lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -37,6 +37,7 @@ help:
 	@echo "make calibrate-resistance  recalibrate the ballast contact friction against the in-situ resistance curve"
 	@echo "make calibrate-bayes     GrainLearning calibration of EXPERIMENT (specimen|resistance|track) at RESOLUTION (default): results/calibration/<experiment>/ (GL_SAMPLES, GL_ITERATIONS; makes .venv-gl)"
 	@echo "make residual-survey     how often analysis residual answers right on synthetic records (SURVEY_DRAWS per cell, default 200; results/residual_survey.json)"
+	@echo "make mutation-yade       one-line mutations of the YADE-side code against their tests (results/mutation_yade.json; ~35 min)"
 	@echo "make bench               speed figures (printed, and written to results/bench.json; BENCH_PARTS=thickness_sweep runs one part)"
 	@echo "make lab-curve           rebuild the reference curves from the paper's published fits"
 	@echo "make loads               regenerate the synthesized 80/120/160 km/h load files"
@@ -326,6 +327,11 @@ calibrate-bayes: deps gl-venv shipped-beds
 SURVEY_DRAWS ?= 200
 residual-survey: deps
 	$(PY) -m analysis residual-survey --draws $(SURVEY_DRAWS) --jobs $(JOBS) --out $(RESULTS)/residual_survey.json
+
+# One-line mutations of the YADE-side code and decision points against the tests that touch them (not in CI;
+# ~30-40 min on 2 cores): tests/tools/yade_mutations.py
+mutation-yade: deps
+	$(PY) tests/tools/yade_mutations.py --out $(RESULTS)/mutation_yade.json
 
 clean:
 	rm -rf $(RESULTS) report

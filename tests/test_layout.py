@@ -89,3 +89,15 @@ def test_the_studys_resistance_pushes_at_the_papers_rate_and_only_the_loop_scree
     exp = loop.EXPERIMENTS["resistance"]
     assert f"push_speed_m_s={loop.SCREENING_PUSH_SPEED_M_S}" in exp.args
     assert exp.baseline == ("resistance", f"seed1-push{loop.SCREENING_PUSH_SPEED_M_S:g}")
+
+
+def test_the_yade_side_mutation_list_matches_the_code():
+    # tests/tools/yade_mutations.py replaces each exact piece once: a piece the code no longer holds (or holds
+    # twice) would make the list silently test nothing
+    sys.path.insert(0, os.path.join(ROOT, "tests", "tools"))
+    import yade_mutations
+
+    for m in yade_mutations.MUTATIONS:
+        text = open(os.path.join(ROOT, m.path)).read()
+        assert text.count(m.old) == 1, (m.name, m.path)
+        assert m.old != m.new and all(os.path.exists(os.path.join(ROOT, t.split("::")[0])) for t in m.tests), m.name

@@ -1,0 +1,138 @@
+"""One-line mutations of the YADE-side code and the decision points, each run against the tests that touch it.
+
+A mutation tool such as mutmut cannot reach the yade scripts (they run under YADE's interpreter, in a
+subprocess of the tests), so this list does by hand what it would do: each entry replaces one exact
+piece of one file (it must occur exactly once), in a fresh clone of the repository's HEAD, and runs the
+named tests there; the mutation is *killed* when they fail. A survivor is a test that lets a wrong answer
+land: strengthen the test (or, if the mutation cannot change an outcome, record why it is equivalent).
+
+    /usr/bin/python3 tests/tools/yade_mutations.py [--only NAME ...] [--out FILE]   (make mutation-yade)
+
+Each mutation costs a clone and its tests (smoke resolution, ~0.5-4 min); the whole list ~30-40 min on
+2 cores. Not part of make test.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+@dataclass(frozen=True)
+class Mutation:
+    name: str
+    path: str
+    old: str
+    new: str
+    tests: tuple
+    kind: str  # what a wrong answer of this kind would do
+
+
+MUTATIONS = (
+    Mutation("specimen-stress-sum", "yade_scripts/specimen.py", "stress = 0.5 * (f_top + f_bottom) / area / 1e6",
+             "stress = (f_top + f_bottom) / area / 1e6",
+             ("tests/test_specimen.py::test_the_stress_is_the_platens_contact_force_over_width_times_thickness",),
+             "the scale of the specimen's stress (x2)"),
+    Mutation("resistance-slice-factor", "yade_scripts/resistance.py",
+             'per_sleeper = bed.SLEEPER_LENGTH_M / model["thickness_m"]',
+             'per_sleeper = 2 * bed.SLEEPER_LENGTH_M / model["thickness_m"]',
+             ("tests/test_bed_track.py::test_resistance_is_the_ballasts_push_back_on_the_sleeper_scaled_to_a_whole_sleeper",),
+             "the scale of the resistance (x2)"),
+    Mutation("guard-nan", "lib/runner.py",
+             "bad = [k for k, v in row.items() if isinstance(v, float) and not math.isfinite(v)]", "bad = []",
+             ("tests/test_runner_guards.py",), "a NaN passes into the results"),
+    Mutation("guard-kinetic", "lib/runner.py", "if not math.isfinite(ek) or ek > kinetic_limit_J:",
+             "if not math.isfinite(ek):", ("tests/test_runner_guards.py",), "an exploding run passes"),
+    Mutation("guard-step", "lib/runner.py", "if math.isfinite(critical) and O.dt >= limit * critical:",
+             "if math.isfinite(critical) and O.dt >= 2 * limit * critical:",
+             ("tests/test_runner_guards.py", "tests/test_specimen.py::test_a_step_past_its_limit_is_stopped_during_the_run"),
+             "an unstable step passes (the guard's bound doubled)"),
+    Mutation("stepper-factor", "lib/runner.py", "_STEPPER_FACTOR = 1.41044", "_STEPPER_FACTOR = 1.0",
+             ("tests/test_runner_guards.py",), "the re-estimated critical step off by sqrt 2"),
+    Mutation("runfolder-failed-kept", "lib/results.py", "        if exc_type is not None:",
+             "        if exc_type is None and False:", ("tests/test_results_folder.py",),
+             "a failed run's folder renamed into place"),
+    Mutation("loop-bic-margin", "calibration/loop.py", "candidate_bic < base_bic - residual.BIC_MARGIN",
+             "candidate_bic < base_bic", ("tests/test_loop_stages.py",), "a stage kept on a better fit by less than the margin"),
+    Mutation("sweep-literals", "lib/sweep.py", '            if name != "description" and cell != "*":',
+             '            if False:', ("tests/test_sweep.py",), "code in a table cell runs"),
+    Mutation("sweep-spaces", "lib/sweep.py", '        r.append(table_cell(results))', '        r.append(repr(results))',
+             ("tests/test_sweep.py",), "a results path with spaces fails every row"),
+    Mutation("bed-sidecar", "lib/bed.py", "            if missing:", "            if False:",
+             ("tests/test_bed_track.py::test_an_unreadable_cached_bed_is_settled_anew_and_a_bed_that_does_not_settle_stops",),
+             "an empty bed description crashes the run"),
+    Mutation("bed-check-tilt", "analysis/bed_check.py", '"max_abs_tilt_deg": 0.5,', '"max_abs_tilt_deg": 50.0,',
+             ("tests/test_bed_check.py",), "a tilted sleeper passes the bed's check"),
+    Mutation("knob-friction", "lib/knobs.py", '        out["ballast_friction"] = ballast_friction',
+             '        out["ballast_friction"] = out["ballast_friction"]',
+             ("tests/test_grainlearning.py::test_the_ballast_friction_knob_replaces_the_calibrations_within_its_bounds",),
+             "the calibration tool's friction never reaches the bed"),
+    Mutation("observations-start", "lib/observations.py", "return frame[(frame[control] > 0) & ",
+             "return frame[(frame[control] >= 0) & ",
+             ("tests/test_grainlearning.py::test_reference_rows_keep_a_point_just_above_the_floor_and_drop_one_just_below",),
+             "the unloaded start compared with the reference"),
+    Mutation("posterior-ess", "calibration/grainlearning.py", "and ess >= MIN_EFFECTIVE_SAMPLES)}", ")}",
+             ("tests/test_grainlearning.py::test_a_posterior_resting_on_one_sample_pins_nothing",),
+             "a one-sample posterior called pinned"),
+)
+
+
+def clone(dest):
+    subprocess.run(["git", "clone", "-q", ROOT, dest], check=True)
+
+
+def apply(m, repo):
+    path = os.path.join(repo, m.path)
+    with open(path) as stream:
+        text = stream.read()
+    if text.count(m.old) != 1:
+        raise SystemExit(f"mutation {m.name}: {m.path} holds {text.count(m.old)} copies of {m.old!r} (must be 1): "
+                         f"the list is stale")
+    with open(path, "w") as stream:
+        stream.write(text.replace(m.old, m.new))
+
+
+def run(m, timeout_s=1800):
+    """Run one mutation in a fresh clone; returns a record (killed: the tests failed)."""
+    with tempfile.TemporaryDirectory(prefix=f"mutation-{m.name}-") as tmp:
+        repo = os.path.join(tmp, "repo")
+        clone(repo)
+        apply(m, repo)
+        start = time.time()
+        out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *m.tests],
+                             cwd=repo, capture_output=True, text=True, timeout=timeout_s,
+                             env=dict(os.environ, YADE_REQUIRED="1"))
+        tail = (out.stdout + out.stderr).strip().splitlines()[-1:] or [""]
+        return {"name": m.name, "path": m.path, "kind": m.kind, "killed": out.returncode != 0,
+                "pytest_exit": out.returncode, "seconds": round(time.time() - start, 1), "last_line": tail[0]}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", nargs="*", default=None, help="mutation names (default: all)")
+    parser.add_argument("--out", default=None, help="write the records as JSON here")
+    args = parser.parse_args(argv)
+    chosen = [m for m in MUTATIONS if args.only is None or m.name in args.only]
+    unknown = set(args.only or ()) - {m.name for m in MUTATIONS}
+    if unknown:
+        raise SystemExit(f"unknown mutation(s): {', '.join(sorted(unknown))}")
+    records = []
+    for m in chosen:
+        r = run(m)
+        records.append(r)
+        print(f"{'killed  ' if r['killed'] else 'SURVIVED'} {m.name:26s} {r['seconds']:7.1f} s  {m.kind}", flush=True)
+    killed = sum(r["killed"] for r in records)
+    print(f"{killed} of {len(records)} mutations killed ({100.0 * killed / max(1, len(records)):.0f} %)")
+    if args.out:
+        with open(args.out, "w") as stream:
+            json.dump({"killed": killed, "total": len(records), "mutations": records}, stream, indent=2)
+    return 0 if killed == len(records) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
