@@ -1494,7 +1494,7 @@ def build_document(results_dir, with_figures=True):
                         f"{os.path.abspath(results_dir)}. The laboratory stress-strain curve and the in-situ resistance "
                         f"curve we compare with are rebuilt from the paper's published fits (the raw data are not "
                         f"public); the Table 4 curves are the paper's fits. \"paper\" columns hold the paper's "
-                        f"published numbers (PAPER in analysis/report.py, each with its section); \"ours\" is converted "
+                        f"published numbers (PAPER in analysis/paper.py, each with its section); \"ours\" is converted "
                         f"to the paper's unit, as the mean ± sample SD (n runs) where several seeds were run. A result "
                         f"absent from the results tree is shown as \"{MISSING}\", never filled in; \"{NOT_RECORDED}\" "
                         f"marks a set-up number our runs do not store."))
