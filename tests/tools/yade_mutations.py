@@ -3,8 +3,10 @@
 A mutation tool such as mutmut cannot reach the yade scripts (they run under YADE's interpreter, in a
 subprocess of the tests), so this list does by hand what it would do: each entry replaces one exact
 piece of one file (it must occur exactly once), in a fresh clone of the repository's HEAD, and runs the
-named tests there; the mutation is *killed* when they fail. A survivor is a test that lets a wrong answer
-land: strengthen the test (or, if the mutation cannot change an outcome, record why it is equivalent).
+named tests there; the mutation is *killed* when they fail (pytest exit 1: a test failed, not an error of
+collection or usage). The same tests are first run on the unmutated clone: a set that fails there counts
+its mutations as invalid, not killed. A survivor is a test that lets a wrong answer land: strengthen the
+test (or, if the mutation cannot change an outcome, record why it is equivalent).
 
     /usr/bin/python3 tests/tools/yade_mutations.py [--only NAME ...] [--out FILE]   (make mutation-yade)
 
@@ -97,19 +99,32 @@ def apply(m, repo):
         stream.write(text.replace(m.old, m.new))
 
 
+def _pytest(repo, tests, timeout_s):
+    start = time.time()
+    out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests],
+                         cwd=repo, capture_output=True, text=True, timeout=timeout_s,
+                         env=dict(os.environ, YADE_REQUIRED="1"))
+    tail = (out.stdout + out.stderr).strip().splitlines()[-1:] or [""]
+    return out.returncode, round(time.time() - start, 1), tail[0]
+
+
+def baseline(tests, timeout_s=1800):
+    """Do ``tests`` pass on an unmutated clone? (exit code, seconds, pytest's last line)"""
+    with tempfile.TemporaryDirectory(prefix="mutation-baseline-") as tmp:
+        repo = os.path.join(tmp, "repo")
+        clone(repo)
+        return _pytest(repo, tests, timeout_s)
+
+
 def run(m, timeout_s=1800):
-    """Run one mutation in a fresh clone; returns a record (killed: the tests failed)."""
+    """Run one mutation in a fresh clone; returns a record (killed: a test failed, pytest exit 1)."""
     with tempfile.TemporaryDirectory(prefix=f"mutation-{m.name}-") as tmp:
         repo = os.path.join(tmp, "repo")
         clone(repo)
         apply(m, repo)
-        start = time.time()
-        out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *m.tests],
-                             cwd=repo, capture_output=True, text=True, timeout=timeout_s,
-                             env=dict(os.environ, YADE_REQUIRED="1"))
-        tail = (out.stdout + out.stderr).strip().splitlines()[-1:] or [""]
-        return {"name": m.name, "path": m.path, "kind": m.kind, "killed": out.returncode != 0,
-                "pytest_exit": out.returncode, "seconds": round(time.time() - start, 1), "last_line": tail[0]}
+        code, seconds, last = _pytest(repo, m.tests, timeout_s)
+        return {"name": m.name, "path": m.path, "kind": m.kind, "killed": code == 1,
+                "pytest_exit": code, "seconds": seconds, "last_line": last}
 
 
 def main(argv=None):
@@ -121,17 +136,29 @@ def main(argv=None):
     unknown = set(args.only or ()) - {m.name for m in MUTATIONS}
     if unknown:
         raise SystemExit(f"unknown mutation(s): {', '.join(sorted(unknown))}")
+    passing = {}
+    for tests in dict.fromkeys(m.tests for m in chosen):
+        code, seconds, last = baseline(tests)
+        passing[tests] = code == 0
+        print(f"{'baseline' if code == 0 else 'BASELINE FAILS'} {' '.join(tests)} ({seconds:.1f} s: {last})", flush=True)
     records = []
     for m in chosen:
+        if not passing[m.tests]:
+            records.append({"name": m.name, "path": m.path, "kind": m.kind, "killed": False, "invalid": True})
+            print(f"INVALID  {m.name:26s} (its tests fail unmutated)", flush=True)
+            continue
         r = run(m)
         records.append(r)
         print(f"{'killed  ' if r['killed'] else 'SURVIVED'} {m.name:26s} {r['seconds']:7.1f} s  {m.kind}", flush=True)
-    killed = sum(r["killed"] for r in records)
-    print(f"{killed} of {len(records)} mutations killed ({100.0 * killed / max(1, len(records)):.0f} %)")
+    valid = [r for r in records if not r.get("invalid")]
+    killed = sum(r["killed"] for r in valid)
+    print(f"{killed} of {len(valid)} mutations killed ({100.0 * killed / max(1, len(valid)):.0f} %); "
+          f"{len(records) - len(valid)} invalid")
     if args.out:
         with open(args.out, "w") as stream:
-            json.dump({"killed": killed, "total": len(records), "mutations": records}, stream, indent=2)
-    return 0 if killed == len(records) else 1
+            json.dump({"killed": killed, "valid": len(valid), "total": len(records), "mutations": records}, stream,
+                      indent=2)
+    return 0 if killed == len(valid) == len(records) else 1
 
 
 if __name__ == "__main__":
