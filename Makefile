@@ -37,7 +37,7 @@ help:
 	@echo "make calibrate-resistance  recalibrate the ballast contact friction against the in-situ resistance curve"
 	@echo "make calibrate-bayes     GrainLearning calibration of EXPERIMENT (specimen|resistance|track) at RESOLUTION (default): results/calibration/<experiment>/ (GL_SAMPLES, GL_ITERATIONS; makes .venv-gl)"
 	@echo "make residual-survey     how often analysis residual answers right on synthetic records (SURVEY_DRAWS per cell, default 200; results/residual_survey.json)"
-	@echo "make mutation-yade       one-line mutations of the YADE-side code against their tests (results/mutation_yade.json; ~35 min)"
+	@echo "make mutation-yade       one-line mutations of the YADE-side code against their tests (results/mutation_yade.json; ~6 min)"
 	@echo "make bench               speed figures (printed, and written to results/bench.json; BENCH_PARTS=thickness_sweep runs one part)"
 	@echo "make lab-curve           rebuild the reference curves from the paper's published fits"
 	@echo "make loads               regenerate the synthesized 80/120/160 km/h load files"
@@ -329,7 +329,7 @@ residual-survey: deps
 	$(PY) -m analysis residual-survey --draws $(SURVEY_DRAWS) --jobs $(JOBS) --out $(RESULTS)/residual_survey.json
 
 # One-line mutations of the YADE-side code and decision points against the tests that touch them (not in CI;
-# ~30-40 min on 2 cores): tests/tools/yade_mutations.py
+# ~6 min on 2 cores): tests/tools/yade_mutations.py, docs/testing.md
 mutation-yade: deps
 	$(PY) tests/tools/yade_mutations.py --out $(RESULTS)/mutation_yade.json
 

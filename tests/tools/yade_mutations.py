@@ -10,8 +10,8 @@ test (or, if the mutation cannot change an outcome, record why it is equivalent)
 
     /usr/bin/python3 tests/tools/yade_mutations.py [--only NAME ...] [--out FILE]   (make mutation-yade)
 
-Each mutation costs a clone and its tests (smoke resolution, ~0.5-4 min); the whole list ~30-40 min on
-2 cores. Not part of make test.
+Each mutation costs a clone and its tests (smoke resolution, seconds to ~2 min), and each set of tests a
+baseline run; the whole list ~6 min on 2 cores. Not part of make test. docs/testing.md gives the score.
 """
 import argparse
 import json
