@@ -155,7 +155,7 @@ def run_sampled(sample, finished, sample_steps, max_steps, progress=None, progre
     step_limit : float or None
         Timestep over the critical step (:func:`critical_step_s`) at which the run stops, checked at
         the first sample and then at the first sample ``step_every`` steps or more after the last check
-        (one check costs ~0.25 s on a default bed, ~500 of its steps): the bound the script's start applies to
+        (one check costs ~0.25 s on a default bed, ~35 of its 7 ms steps: ~2 % at every 2000): the bound the script's start applies to
         its step parameter (``lib.params.stable_step``), now on the contacts as they are. A fixed step
         meets it when the contacts stiffen; a stepper's when its coefficient was let past it.
     kinetic_limit_J : float or None
