@@ -40,7 +40,7 @@ sys.path.insert(0, ROOT)
 from analysis.io import write_json  # noqa: E402
 from calibration import loop  # noqa: E402
 from calibration.track import table4  # noqa: E402
-from lib import bed_ranges, knobs, observations, shoulder, sweep  # noqa: E402
+from lib import bed_ranges, knobs, observations, sweep  # noqa: E402
 
 # The version the package is tested with: one home, the venv's requirements file (make gl-venv).
 REQUIREMENTS = os.path.join(ROOT, "calibration", "grainlearning-requirements.txt")
@@ -110,11 +110,10 @@ CONTRACTS = {
 }
 for _c in CONTRACTS.values():  # every contract's knobs are its script's (lib/knobs.KNOBS)
     assert tuple(q.name for q in _c.parameters) == knobs.KNOBS[_c.experiment], _c.experiment
-assert shoulder.PRESSURE_COEFFICIENT_BOUNDS == loop.SWITCHES["shoulder_pressure_coefficient"].bounds
 
 
 def contract(experiment):
-    """The contract of ``experiment``; a clear error for one not drivable yet."""
+    """The contract of ``experiment``; a clear error for an unknown one."""
     if experiment in CONTRACTS:
         return CONTRACTS[experiment]
     raise SystemExit(f"calibrate-bayes: unknown experiment {experiment!r}; known: {', '.join(CONTRACTS)}")

@@ -12,6 +12,8 @@ import sys
 
 import numpy as np
 
+from lib.params import ParameterError
+
 KINDS = ("", "grainlearning")
 # The reference curve of each experiment, as the scripts compare with it (CSV, repository-relative). The
 # track's is the paper's Table 4 fit sampled by calibration/track/table4.reference_curves (no file).
@@ -19,8 +21,9 @@ REFERENCE_CURVES = {"specimen": "calibration/specimen/lab_curve.csv",
                     "resistance": "calibration/resistance/insitu_curve.csv"}
 
 
-class ObservationError(ValueError):
-    """A bad observations setting; the message names the parameter."""
+class ObservationError(ParameterError):
+    """A bad observations setting or observation data; the message names the parameter or the data. A
+    ParameterError, so the scripts' handler of bad parameters stops on it before any run."""
 
 
 def check(kind, obs_dir):

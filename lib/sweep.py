@@ -227,7 +227,7 @@ def report(results, experiment, header, body, indices, details=None):
     return failed
 
 
-def batch_script(script, logs):
+def script_path_for_batch(script, logs):
     """The script's path as yade-batch's jobs get it: yade-batch puts it into a shell command unquoted, so a path with
     whitespace is given relative to the jobs' folder ``logs`` instead, and refused if that has whitespace too."""
     for path in (os.path.join(ROOT, script), os.path.relpath(os.path.join(ROOT, script), logs)):
@@ -237,8 +237,10 @@ def batch_script(script, logs):
                      f"cannot pass to its jobs; move the repository to a path without spaces")
 
 
-def run_local(header, body, indices, script, logs, jobs):
-    """yade-batch on the rows ``indices`` (its exit status says nothing: the caller checks the rows)."""
+def run_local(header, body, indices, script_path, logs, jobs):
+    """yade-batch on the rows ``indices`` (its exit status says nothing: the caller checks the rows).
+
+    ``script_path``: the script as :func:`script_path_for_batch` gives it."""
     with tempfile.NamedTemporaryFile("w", suffix=".table", delete=False, dir=logs) as stream:
         stream.write(" ".join(header) + "\n")
         for i in indices:
@@ -246,7 +248,7 @@ def run_local(header, body, indices, script, logs, jobs):
         full = stream.name
     # the table by its name in the jobs' folder: yade-batch hands its path to the jobs unquoted
     cmd = ["yade-batch", "-j", str(jobs), "--job-threads", "1", "--log", os.path.join(logs, "@.log"),
-           os.path.basename(full), batch_script(script, logs)]
+           os.path.basename(full), script_path]
     print("sweep:", " ".join(shlex.quote(c) for c in cmd), flush=True)
     # yade-batch and its jobs in a process group of their own: a signal to the sweep ends all of them
     proc = subprocess.Popen(cmd, cwd=logs, stdout=subprocess.DEVNULL, start_new_session=True)
@@ -316,7 +318,7 @@ def run(table, script, experiment, results, jobs=2, extra=(), only=None, engine=
             return []
     logs = os.path.join(results, experiment, "logs")
     if engine == "local":
-        batch_script(script, logs)  # refused before anything is removed or run
+        script_path = script_path_for_batch(script, logs)  # refused before anything is removed or run
     os.makedirs(logs, exist_ok=True)
     for i in indices:  # a stale folder from an earlier run must not pass for this one
         summary = os.path.join(results, experiment, body[i][d], "summary.json")
@@ -324,7 +326,7 @@ def run(table, script, experiment, results, jobs=2, extra=(), only=None, engine=
             os.unlink(summary)
     details = None
     if engine == "local":
-        run_local(header, body, indices, script, logs, jobs)
+        run_local(header, body, indices, script_path, logs, jobs)
     else:
         details = slurm.run_rows(header, body, indices, os.path.join(ROOT, script), logs,
                                  job_name=f"sweep-{experiment}", yade=yade, extra=tuple(sbatch_args), poll_s=poll_s,

@@ -137,10 +137,7 @@ def validate(p):
     lp.require(p["local_damping"] < 1, "local_damping", f"must be < 1, got {p['local_damping']}")
     lp.require(p["asphalt_thickness_m"] <= 0.5, "asphalt_thickness_m", f"must be <= 0.5 m, got {p['asphalt_thickness_m']}")
     lp.require(p["push_speed_m_s"] <= 0.5, "push_speed_m_s", f"must be <= 0.5 m/s (quasi-static), got {p['push_speed_m_s']}")
-    try:
-        observations.check(p["observations"], p["obs_dir"])
-    except observations.ObservationError as exc:
-        raise lp.ParameterError(str(exc)) from None
+    observations.check(p["observations"], p["obs_dir"])
     bed_cal = lp.load_calibration(p["bed_calibration"], "bed_calibration", results.repo_root(),
                                   p["calibration_overrides"])
     bed_cal = lp.bed_knob(p, bed_cal)

@@ -87,10 +87,7 @@ def validate(p):
     lp.integer(p, "bench_bare_steps", minimum=0)
     lp.positive(p, "strain_rate", "max_strain", "bond_range", "dt_safety", "sample_strain", "stiffness_strength_factor")
     lp.non_negative(p, "bond_ductility")
-    try:
-        observations.check(p["observations"], p["obs_dir"])
-    except observations.ObservationError as exc:
-        raise lp.ParameterError(str(exc)) from None
+    observations.check(p["observations"], p["obs_dir"])
     lp.stable_step(p, "dt_safety", lp.STEPPER_SAFETY_MAX, "YADE's stepper's safety coefficient")
     lp.require(p["density_scaling"] == 0 or p["density_scaling"] >= 1.0, "density_scaling",
                f"must be 0 (the resolution's) or >= 1 (1 = none), got {p['density_scaling']}")

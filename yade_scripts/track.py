@@ -186,10 +186,7 @@ def validate(p):
         t, f = history.time_s[keep] - history.time_s[keep][0], history.force_kN[keep]
         # ramp in over RAMP_S, so that the bed is not struck by a step at the window's start
         f = f * np.clip(t / RAMP_S, 0.0, 1.0)
-    try:
-        observations.check(p["observations"], p["obs_dir"])
-    except observations.ObservationError as exc:
-        raise lp.ParameterError(str(exc)) from None
+    observations.check(p["observations"], p["obs_dir"])
     if p["observations"]:  # the observations are the run's own record: it must span Table 4's three cycles
         grid_end = float(table4.time_grid()[-1])
         lp.require(float(t[-1]) >= grid_end - 1e-12, "cycles" if p["load"] == "eq2" else "load_window_s",
