@@ -12,6 +12,10 @@ JOBS ?= 2
 ENGINE ?= local
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-pytest-xdist python3-venv
 RESULTS := results
+# Run names and summary paths: analysis/layout.py, which reads the run names from the sweep tables. Expanded
+# when a recipe runs (after deps has installed python3), and a make error if it answers nothing. It needs only
+# the standard library, so any python3 serves (PY may be a stand-in: tests/test_study_schedule.py).
+layout = $(or $(shell python3 -m analysis.layout $(1)),$(error python3 -m analysis.layout $(1) answered nothing))
 
 .PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench residual-survey calibrate-bayes gl-venv mutation-yade lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
 
@@ -121,9 +125,9 @@ SPECIMEN_KEYS := peak_stress_MPa strain_at_peak r2_pre_peak r2_post_peak secant_
 specimen: deps
 	$(PY) -m lib.sweep yade_scripts/specimen.table yade_scripts/specimen.py --experiment specimen \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
-	$(PY) -m analysis aggregate $(RESULTS)/specimen --runs seed1 seed2 seed3 seed4 --keys $(SPECIMEN_KEYS) \
+	$(PY) -m analysis aggregate $(RESULTS)/specimen --runs $(call layout,runs specimen) --keys $(SPECIMEN_KEYS) \
 	    --out $(RESULTS)/specimen/summary.json
-	$(PY) -m analysis specimen-scatter $(foreach s,1 2 3 4,$(RESULTS)/specimen/seed$(s)/series.csv) \
+	$(PY) -m analysis specimen-scatter $(foreach r,$(call layout,runs specimen),$(RESULTS)/specimen/$(r)/series.csv) \
 	    --reference calibration/specimen/lab_curve.csv --out $(RESULTS)/specimen/scatter.json
 
 RESISTANCE_KEYS := Q0_kN B Z C N r2_fit r2_vs_measured rmse_vs_measured_kN correlation_vs_measured ballast_friction peak_resistance_kN resistance_at_2mm_kN inertial_number_push \
@@ -131,21 +135,23 @@ RESISTANCE_KEYS := Q0_kN B Z C N r2_fit r2_vs_measured rmse_vs_measured_kN corre
 resistance: deps shipped-beds
 	$(PY) -m lib.sweep yade_scripts/resistance.table yade_scripts/resistance.py --experiment resistance \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
-	$(PY) -m analysis aggregate $(RESULTS)/resistance --runs seed1 --keys $(RESISTANCE_KEYS) \
+	$(PY) -m analysis aggregate $(RESULTS)/resistance --runs $(call layout,runs resistance) --keys $(RESISTANCE_KEYS) \
 	    --out $(RESULTS)/resistance/summary.json
 
 # Would a faster push do? make resistance's 1 mm/s run against the same bed pushed at RATE_FAST (m/s; the
 # loop's screening push seed1-push0.02: in make study the loop has made it; made here if missing), compared after
 # a 0.5 mm running mean (stick-slip): results/resistance/rate_check.json.
 RATE_FAST ?= 0.02
+RESISTANCE_RUN = $(firstword $(call layout,runs resistance))
+RATE_FAST_RUN = $(call layout,push-run $(RESISTANCE_RUN) $(RATE_FAST))
 resistance-rate: deps shipped-beds
-	@test -f $(RESULTS)/resistance/seed1/series.csv || $(MAKE) --no-print-directory resistance
+	@test -f $(RESULTS)/resistance/$(RESISTANCE_RUN)/series.csv || $(MAKE) --no-print-directory resistance
 	@mkdir -p $(RESULTS)/resistance
-	@test -f $(RESULTS)/resistance/seed1-push$(RATE_FAST)/series.csv || \
+	@test -f $(RESULTS)/resistance/$(RATE_FAST_RUN)/series.csv || \
 	    $(YADE) yade_scripts/resistance.py resolution=default seed=1 push_speed_m_s=$(RATE_FAST) \
-	    run_name=seed1-push$(RATE_FAST) results_dir=$(RESULTS)
-	$(PY) -m analysis resistance-rate $(RESULTS)/resistance/seed1-push$(RATE_FAST)/series.csv \
-	    $(RESULTS)/resistance/seed1/series.csv --json > $(RESULTS)/resistance/rate_check.json.tmp
+	    run_name=$(RATE_FAST_RUN) results_dir=$(RESULTS)
+	$(PY) -m analysis resistance-rate $(RESULTS)/resistance/$(RATE_FAST_RUN)/series.csv \
+	    $(RESULTS)/resistance/$(RESISTANCE_RUN)/series.csv --json > $(RESULTS)/resistance/rate_check.json.tmp
 	mv $(RESULTS)/resistance/rate_check.json.tmp $(RESULTS)/resistance/rate_check.json
 	@cat $(RESULTS)/resistance/rate_check.json
 
@@ -153,26 +159,27 @@ resistance-rate: deps shipped-beds
 # resistance_rate_seeds.table's seeds 2 and 3 at 1 mm/s and 0.02 m/s on the beds of speed_beds.table; rows
 # with a valid result are not run again (~1 h 10 min on 2 cores after make study, +20 min for the beds).
 # Mean level difference with its 95 % interval, equivalent within 2 % or not: results/resistance/rate_seeds.json.
-RATE_SEED_RUNS := seed2 seed3
+RATE_SEED_FAST := 0.02
+RATE_SEED_RUNS = $(call layout,runs resistance_rate_seeds)
 resistance-rate-seeds: deps shipped-beds
-	$(MAKE) --no-print-directory resistance-rate RATE_FAST=0.02
+	$(MAKE) --no-print-directory resistance-rate RATE_FAST=$(RATE_SEED_FAST)
 	$(PY) -m lib.sweep yade_scripts/speed_beds.table yade_scripts/bed.py --experiment bed \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) --rows missing resolution="'default'"
 	$(PY) -m lib.sweep yade_scripts/resistance_rate_seeds.table yade_scripts/resistance.py --experiment resistance \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) --rows missing resolution="'default'"
 	$(PY) -m analysis resistance-rate-seeds \
-	    --fast $(RESULTS)/resistance/seed1-push0.02/series.csv $(foreach s,$(RATE_SEED_RUNS),$(RESULTS)/resistance/$(s)-push0.02/series.csv) \
-	    --slow $(RESULTS)/resistance/seed1/series.csv $(foreach s,$(RATE_SEED_RUNS),$(RESULTS)/resistance/$(s)-push0.001/series.csv) \
+	    --fast $(foreach r,$(call layout,push-run $(RESISTANCE_RUN) $(RATE_SEED_FAST)) $(filter %-push$(RATE_SEED_FAST),$(RATE_SEED_RUNS)),$(RESULTS)/resistance/$(r)/series.csv) \
+	    --slow $(foreach r,$(RESISTANCE_RUN) $(filter-out %-push$(RATE_SEED_FAST),$(RATE_SEED_RUNS)),$(RESULTS)/resistance/$(r)/series.csv) \
 	    --out $(RESULTS)/resistance/rate_seeds.json --figure $(RESULTS)/resistance/rate_seeds.png
 
 # The sweeps run as parallel single-thread yade jobs; a failed row fails the target.
 thickness: deps shipped-beds
 	$(PY) -m lib.sweep yade_scripts/thickness.table yade_scripts/track.py --experiment thickness \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'thickness'"
-	$(PY) -m analysis summarize-thickness $(RESULTS)/thickness --runs t8cm t16cm t24cm \
+	$(PY) -m analysis summarize-thickness $(RESULTS)/thickness --runs $(call layout,runs thickness) \
 	    --out $(RESULTS)/thickness/summary.json
 
-SPEED_RUNS := v80kmh v120kmh v160kmh
+SPEED_RUNS = $(call layout,runs speed)
 speed: deps shipped-beds
 	$(PY) -m lib.sweep yade_scripts/speed.table yade_scripts/track.py --experiment speed \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'speed'"
@@ -183,7 +190,7 @@ speed: deps shipped-beds
 # speed_seeds.table's seeds 2 and 3, whose beds speed_beds.table settles first (side by side, so that no two
 # track rows settle the same bed). Per speed: the spectrum's peak and centroid, mean and spread, and whether
 # each rises with speed beyond the scatter: results/speed_seeds/summary.json. Not part of make study (cost).
-SPEED_SEED_RUNS := $(foreach s,2 3,$(addsuffix -seed$(s),$(SPEED_RUNS)))
+SPEED_SEED_RUNS = $(call layout,runs speed_seeds)
 speed-seeds: deps shipped-beds
 	@(for r in $(SPEED_RUNS); do test -f $(RESULTS)/speed/$$r/summary.json || exit 1; done) \
 	    || $(MAKE) --no-print-directory speed
@@ -201,7 +208,7 @@ speed-seeds: deps shipped-beds
 # results/<BIAXIAL_EXPERIMENT>/summary.json. Not part of make study.
 BIAXIAL_EXPERIMENT ?= biaxial
 BIAXIAL_ROLLING ?=
-BIAXIAL_RUNS := c10kPa c30kPa c90kPa
+BIAXIAL_RUNS = $(call layout,runs biaxial)
 biaxial: deps
 	$(PY) -m lib.sweep yade_scripts/biaxial.table yade_scripts/biaxial.py --experiment $(BIAXIAL_EXPERIMENT) \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" \
@@ -278,7 +285,7 @@ study-beds: deps
 	rm -rf $(SETTLED_BEDS).new && mkdir -p $(SETTLED_BEDS).new
 	$(PY) -m lib.sweep yade_scripts/beds.table yade_scripts/bed.py --experiment bed --results $(CURDIR)/$(SETTLED_BEDS).new/results \
 	    --jobs $(JOBS) resolution="'default'" cache_dir="'$(CURDIR)/$(SETTLED_BEDS).new'"
-	for row in $$(awk '!/^#/ && NF && $$1 != "description" {print $$1}' yade_scripts/beds.table); do \
+	for row in $(call layout,runs bed); do \
 	  mv $(SETTLED_BEDS).new/results/bed/$$row/params.json $(SETTLED_BEDS).new/provenance-$$row.json; \
 	  mv $(SETTLED_BEDS).new/results/bed/$$row/bed.json $(SETTLED_BEDS).new/bed-$$row.json; done
 	rm -rf $(SETTLED_BEDS).new/results $(SETTLED_BEDS)/bed-default-* $(SETTLED_BEDS)/provenance-* $(SETTLED_BEDS)/bed-t*.json

@@ -3,6 +3,7 @@ import os
 
 import numpy as np
 
+from analysis import layout
 from analysis.io import AnalysisInputError, read_json, write_json
 
 
@@ -33,7 +34,7 @@ def read_run_summaries(folder, runs):
     """``{run: summary}`` from ``folder/<run>/summary.json``; a missing one is an error naming the run."""
     out = {}
     for run in runs:
-        path = os.path.join(folder, run, "summary.json")
+        path = os.path.join(folder, run, layout.SUMMARY_FILE)
         if not os.path.exists(path):
             raise AnalysisInputError(f"{path}: missing (did run {run!r} fail?)")
         out[run] = read_json(path)

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from analysis import track
+from analysis import layout, track
 from analysis.io import AnalysisInputError, write_json
 from analysis.summary import read_run_summaries
 
@@ -171,7 +171,7 @@ def _cli_thickness(args):
     summaries = read_run_summaries(args.folder, args.runs)
     result = thickness_summary(summaries)
     write_json(args.out, result)
-    series = {s["asphalt_thickness_cm"]: pd.read_csv(os.path.join(args.folder, run, "series.csv"))
+    series = {s["asphalt_thickness_cm"]: pd.read_csv(os.path.join(args.folder, run, layout.SERIES_FILE))
               for run, s in summaries.items()}
     thickness_figure(series, LAYERS, os.path.join(os.path.dirname(args.out), "thickness.png"))
     print_result(result, args.json)
@@ -182,7 +182,7 @@ def _run_spectrum(run_dir, summary):
     """A speed run's ballast acceleration spectrum (freqs Hz, amps g) from its series.csv; its figures go into
     ``summary["ballast_spectrum"]``. From the series with this analysis code, so a run made before a change of
     the spectrum's figures (the centroid, 2026-12-18) is summarised like a new one."""
-    spectrum = track.ballast_acceleration_spectrum(pd.read_csv(os.path.join(run_dir, "series.csv")), fmax_hz=5000.0)
+    spectrum = track.ballast_acceleration_spectrum(pd.read_csv(os.path.join(run_dir, layout.SERIES_FILE)), fmax_hz=5000.0)
     summary["ballast_spectrum"] = track.spectrum_figures(*spectrum)
     return spectrum
 

@@ -75,11 +75,11 @@ import pandas as pd
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from analysis import residual  # noqa: E402
+from analysis import catalogue, layout, residual  # noqa: E402
 from analysis.figures import loop_figure  # noqa: E402
 from analysis.io import read_columns, write_csv, write_json  # noqa: E402
 from analysis.stress_strain import r_squared  # noqa: E402
-from lib import bed_ranges, shoulder, sweep  # noqa: E402
+from lib import shoulder, sweep  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -142,7 +142,7 @@ def shoulder_end_faces_added(value, run_dir, displacement_mm):
     if the run has the end faces on already.
     """
     try:
-        with open(os.path.join(run_dir, "summary.json")) as stream:
+        with open(os.path.join(run_dir, layout.SUMMARY_FILE)) as stream:
             summary = json.load(stream)
         per_unit_kN = float(summary["end_face_resistance_max_per_unit_K_kN"])
         mobilisation_mm = float(summary["shoulder_mobilisation_mm"])
@@ -153,51 +153,35 @@ def shoulder_end_faces_added(value, run_dir, displacement_mm):
     return value * per_unit_kN * shoulder.mobilised_fraction(displacement_mm, mobilisation_mm)
 
 
-SWITCHES = {
-    # Specimen: shear creep of the bitumen mortar (lib/bonds.py); eta from 1e2 (strong relaxation at the
-    # test's strain rate) to 1e7 N s/m (none).
-    # Its effect is not monotonic (smoke, seed 1: peak 2.1/3.2/4.6/4.4 MPa at eta 3e2/1e3/3e3/1e5, 4.1 MPa
-    # without), so a log-spaced scan comes first.
-    "bond_viscosity": Switch("bond_viscosity", "loading-rate dependence of the asphalt mortar",
-                             (1e2, 1e7), 1e3, "N*s/m", inverse=True, signatures=("scale", "drift", "damping"),
-                             grid=(2e2, 1e3, 5e3, 1e5)),
-    # Resistance: lib/shoulder.py; K from 0 to Rankine's passive value for 45 deg (the script's own bounds).
-    "shoulder_pressure_coefficient": Switch(
-        "shoulder_pressure_coefficient", "shoulder ballast on the sleeper's out-of-plane end faces",
-        shoulder.PRESSURE_COEFFICIENT_BOUNDS, 1.0, "-", signatures=("offset", "drift"), added=shoulder_end_faces_added),
-    # Resistance: rails (2 x 60 kg/m over 0.67 m) and fastenings ~0.9 kN per sleeper; up to 3 kN
-    # (heavier rail, an extra panel share).
-    "rail_panel_load_kN": Switch("rail_panel_load_kN", "rail panel dead load on the sleepers",
-                                 (0.0, 3.0), 0.9, "kN", signatures=("scale", "offset")),
-    # Resistance: lib/bed_switches.restrain_sleeper_uplift; lib/bed_ranges: 0 (free to rise, the baseline) to 300 kN/mm (fastened to two
-    # 60 kg/m rails bending between the neighbouring sleepers: ~270 kN/mm). The response saturates once the
-    # spring is stiffer than the ballast under the sleeper, so a log-spaced scan comes first.
-    "sleeper_uplift_stiffness_kN_mm": Switch("sleeper_uplift_stiffness_kN_mm",
-                                             "the rails' restraint of the pushed sleeper's uplift",
-                                             bed_ranges.UPLIFT_STIFFNESS_BOUNDS_KN_MM, 30.0, "kN/mm",
-                                             signatures=("scale", "offset", "drift"),
-                                             grid=(3.0, 30.0, 300.0)),
-    # Track: ballast contact dashpots, fraction of critical (the paper's PFC model: 0.5).
-    "ballast_viscous_damping": Switch("ballast_viscous_damping", "viscous contact damping in the ballast",
-                                      (0.0, 0.7), 0.2, "-", signatures=("damping", "scale")),
-}
+# The loop's candidates: the catalogue's switches (analysis/catalogue.py: ranges, probes, scans, signatures),
+# the shoulder end faces with their exact added force.
+_ADDED = {"shoulder_pressure_coefficient": shoulder_end_faces_added}
+SWITCHES = {name: Switch(name, s.label, s.bounds, s.probe, s.unit, inverse=s.inverse, signatures=s.signatures,
+                         grid=s.grid, added=_ADDED.get(name))
+            for name, s in catalogue.switches().items()}
 
 # The resistance pushes' speed in the loop and in make calibrate-resistance (m/s): a screening rate 20x
 # the paper's, because each candidate is a push (the module docstring says what that costs the comparison).
 SCREENING_PUSH_SPEED_M_S = 0.02
+# The baseline runs: the study's first packing, and the paper's 16 cm bed for the track.
+BASELINE_SEED = 1
+BASELINE_THICKNESS_M = 0.16
 
 EXPERIMENTS = {
     "specimen": Experiment("specimen", "yade_scripts/specimen.py", "calibration/specimen/lab_curve.csv",
-                           "strain", "stress_MPa", ("specimen", "seed1"), ("seed=1",), ("bond_viscosity",)),
+                           "strain", "stress_MPa", ("specimen", layout.seed_run(BASELINE_SEED)),
+                           (f"seed={BASELINE_SEED}",), tuple(catalogue.switches("specimen"))),
     "resistance": Experiment("resistance", "yade_scripts/resistance.py", "calibration/resistance/insitu_curve.csv",
-                             "displacement_mm", "resistance_kN", ("resistance", f"seed1-push{SCREENING_PUSH_SPEED_M_S:g}"),
-                             ("seed=1", f"push_speed_m_s={SCREENING_PUSH_SPEED_M_S}"),
-                             ("shoulder_pressure_coefficient", "rail_panel_load_kN", "sleeper_uplift_stiffness_kN_mm")),
+                             "displacement_mm", "resistance_kN",
+                             ("resistance", layout.push_run(layout.seed_run(BASELINE_SEED), SCREENING_PUSH_SPEED_M_S)),
+                             (f"seed={BASELINE_SEED}", f"push_speed_m_s={SCREENING_PUSH_SPEED_M_S}"),
+                             tuple(catalogue.switches("resistance"))),
     # The paper's Table 4 ballast velocity fit (a reference, not data: calibration/track/README.md),
     # written to results/loop/track_reference.csv by the loop.
     "track": Experiment("track", "yade_scripts/track.py", "results/loop/track_reference.csv",
-                        "time_s", "velocity_ballast_m_s", ("thickness", "t16cm"),
-                        ("seed=1", "asphalt_thickness_m=0.16", "experiment='thickness'"), ("ballast_viscous_damping",)),
+                        "time_s", "velocity_ballast_m_s", ("thickness", layout.thickness_run(BASELINE_THICKNESS_M)),
+                        (f"seed={BASELINE_SEED}", f"asphalt_thickness_m={BASELINE_THICKNESS_M}", "experiment='thickness'"),
+                        tuple(catalogue.switches("track"))),
 }
 # The simulated column, where the script names it differently from the measured one.
 SIMULATED_Y = {"track": "ballast_velocity_m_s"}
@@ -222,7 +206,7 @@ class Model:
         self.y_sim = SIMULATED_Y.get(exp.name, exp.y)
 
     def series(self, folder, run):
-        return os.path.join(self.results, folder, run, "series.csv")
+        return os.path.join(layout.run_dir(self.results, folder, run), layout.SERIES_FILE)
 
     def run(self, run_name, *extra, tolerate_failure=False):
         """Run the model; the series.csv path, or None if the run failed and that is tolerated."""
@@ -637,7 +621,7 @@ def main(argv=None):
               f"{rec['r2_after']:.3f}", flush=True)
     # experiments looped earlier (another invocation) keep their entries; make study loops each experiment in
     # its own process, side by side, so the read and the write are one step under a lock
-    previous = os.path.join(out_dir, "summary.json")
+    previous = os.path.join(out_dir, layout.SUMMARY_FILE)
     os.makedirs(out_dir, exist_ok=True)
     with open(os.path.join(out_dir, ".summary.lock"), "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)

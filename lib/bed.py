@@ -1,51 +1,20 @@
 """The plane sleeper - ballast - asphalt graded gravel - subgrade bed (run under yade).
 
-A longitudinal section of the track (paper Section 2.2, Figure 9): x along the
-track, y up, z out of plane. From the bottom:
+A longitudinal section of the track (paper Section 2.2, Figure 9): x along the track, y up, z out of
+plane; from the bottom a frictional subgrade, the bonded asphalt graded gravel layer
+(``asphalt_thickness_m``), 0.30 m of ballast clumps (Table 2 gradation) plus the crib ballast, and
+rigid type III sleepers at 0.67 m. Every sphere stands for a slice of track ``t`` thick
+(``out_of_plane_thickness_m``); every body has the mass and polar moment of its own plane area x t;
+a force per sleeper is the slice's times (sleeper length / t). Rigid end and bottom walls are lined
+by absorbing bands (a viscous drag of ``boundary_damping`` x the layer's Lysmer dashpot), off while
+settling (:func:`set_absorbing` switches them on).
 
-- subgrade: frictional spheres on a jittered triangular lattice, ``subgrade_depth_m``;
-- asphalt graded gravel layer of ``asphalt_thickness_m`` (8/16/24 cm): spheres on
-  a lattice, bonded at their initial contacts with the specimen's bond model;
-- ballast 0.30 m thick under the sleepers plus the crib ballast up to the
-  sleepers' buried depth (0.185 m): irregular in-plane clumps (five outlines,
-  random orientation) with the paper's Table 2 gradation;
-- sleepers: rigid clumps filling the section of the new type III concrete
-  sleeper at the rail seat, spacing 0.67 m.
-
-Plane-model conventions. Every sphere stands for a slice of the track of
-out-of-plane thickness ``t`` (``out_of_plane_thickness_m``, declared in
-calibration/bed/parameters.json). Every body has the mass and polar moment of its own plane
-area x t (a disk 0.5 m r^2), at one solid density per layer chosen so that each layer weighs
-bulk density x area x t; contact stiffnesses are set so that each layer's
-modulus is its declared macroscopic modulus, kn ~ M * t for equal spheres. A
-force on the slice is a real force per metre of track width times t; results
-per sleeper are scaled by (sleeper length / t).
-
-Boundaries. Rigid walls at both ends and at the bottom, each lined by an
-absorbing band: the spheres within ``band_width`` of the wall get a viscous drag
-equal to ``boundary_damping`` times the Lysmer-Kuhlemeyer dashpot of their
-layer (rho * Vp per unit area; Vp = sqrt(M / rho)). YADE has no absorbing
-boundary class; this band plays the role of PFC's damped walls (the paper's
-damping coefficient 0.8).
-
-Preparation, a pipeline of named stages (:func:`_prepare`): layout (numpy) -> layers
-(:func:`_build_fresh`: materials, bodies with the masses of a plane slice, walls, engines, the
-asphalt bonds) -> ballast deposition (the base ballast dropped without the sleepers and settled
-with little friction, as vibratory compaction does) -> levelling and compaction (trimmed to the
-sleepers' base level, its surface pressed flat by a plate) -> seating and tamping (the sleepers
-laid on that surface, held level and in place as the rails hold them, and loaded to the paper's
-370 kPa contact stress and back, three times) -> cribs (filled to the crib level by dropping
-ballast onto the bed, compacted with little friction, then the ballast's friction) -> at rest (the
-sleepers released; every sleeper and 99 % of the ballast stones slower than
-``settle_velocity_m_s``). The bed's check (lib/bed_check.py) reads any saved bed. The settled state
-is cached with O.save, keyed by every parameter that shapes it and by the builder's code
-(:func:`builder_fingerprint`), so repeated runs skip the settling. The absorbing bands are off
-while settling (a dashpot against absolute velocity only slows it) and
-:func:`set_absorbing` switches them on for the dynamic tests.
-
-Timestep: :func:`_start_timestep` sets a conservative dt before settling,
-because YADE's GlobalStiffnessTimeStepper ignores contacts without force (the
-stress-free bonds) and raises dt by at most 5 % per update.
+Preparation is a pipeline of named stages (:func:`_prepare`: layout -> layers -> ballast deposition
+-> levelling and compaction -> seating and tamping -> cribs -> at rest), each described in
+docs/bed.md. The settled bed is cached with O.save, keyed by every parameter that shapes it and by
+the builder's code (lib/bed_key.py). :func:`_start_timestep` sets a conservative dt before settling,
+because YADE's GlobalStiffnessTimeStepper ignores contacts without force (the stress-free bonds)
+and raises dt by at most 5 % per update.
 """
 import json
 import math
@@ -82,15 +51,12 @@ SLEEPER_TOP_WIDTH_M = 0.20
 SLEEPER_HEIGHT_M = 0.23
 SLEEPER_LENGTH_M = 2.6
 BALLAST_MIN_MM = 16.0  # below the 22.4 mm sieve (3 % passing): assumed lower bound of the ballast
-# The ballast under the sleepers is deposited without them, by dropping clumps onto
-# the pile (~67 % solid), and compacts further as it settles under gravity; a
-# BALLAST_OVERFILL share more than the sleepers' base level needs is deposited and the
-# excess trimmed off, as a ballast regulator profiles a dumped and compacted bed.
+# The base ballast is dropped without the sleepers (~67 % solid) and settles; a BALLAST_OVERFILL share
+# more than the sleepers' base level needs is deposited and trimmed off, as a ballast regulator does.
 BALLAST_OVERFILL = 0.3
 DROP_TRIES = 40  # drop positions tried per clump (the lowest landing wins): denser pile, less to settle
-# Solid fraction of the settled 2D ballast (measured here ~0.8): the particle
-# density that gives the declared bulk density; masses are rescaled to the exact
-# bulk density once the ballast has settled.
+# Solid fraction of the settled 2D ballast (~0.8): the particle density giving the declared bulk density;
+# masses are rescaled to the exact bulk density once the ballast has settled.
 BALLAST_SOLID_FRACTION_2D = 0.8
 DEPOSITION_FRICTION = 0.1  # ballast friction coefficient while it is deposited
 # Ballast friction while the sleepers are seated and the bed settles. Fixed, so that the cached
@@ -98,11 +64,8 @@ DEPOSITION_FRICTION = 0.1  # ballast friction coefficient while it is deposited
 # settled bed by every run (:func:`set_ballast_friction`).
 PREPARATION_FRICTION = 0.7
 
-# The base ballast's surface is levelled and compacted by a rigid plate over the whole bed, pressed to
-# the paper's sleeper-ballast contact stress (370 kPa, Section 3.1), before the sleepers are laid on
-# it: the surface it leaves is flat to within the stones' elastic rebound, so a sleeper laid on it
-# bears on the stones the plate bore on. Then each sleeper is tamped by vertical load cycles to that
-# stress, held level and in place as the rails hold it.
+# The base ballast is levelled by a plate pressed to the paper's sleeper-ballast contact stress (370 kPa,
+# Section 3.1), so a sleeper laid on it bears on the stones the plate bore on; then tamped (docs/bed.md).
 TAMP_PRESSURE_PA = 370e3
 COMPACTION_PRESSURE_PA = TAMP_PRESSURE_PA
 TAMP_CYCLES = 3

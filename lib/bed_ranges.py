@@ -1,4 +1,4 @@
-"""Physical ranges of the bed's calibrated ballast friction and of the rails' uplift restraint.
+"""Physical range of the bed's calibrated ballast friction, and the cap of the rails' uplift restraint.
 
 Pure Python (no yade), like lib/shoulder.py: ``lib/bed.py`` and the scripts
 check values against these ranges, and the closed loop and the calibration
@@ -11,10 +11,8 @@ accept.
 # doing the work of shape interlocking.
 BALLAST_FRICTION_BOUNDS = (0.4, 1.0)
 
-# The rails' restraint of a sleeper's uplift (kN/mm per sleeper): two 60 kg/m rails
-# (EI = 6.76 MN m^2 each) bending between the neighbouring sleepers, 2 x 48 EI / (2 x 0.67 m)^3
-# = 270 kN/mm when the sleeper is fastened to them; 0 when it is not (the paper's baseline).
-UPLIFT_STIFFNESS_BOUNDS_KN_MM = (0.0, 300.0)
+# The restraint's stiffness range (0-300 kN/mm: two 60 kg/m rails bending between the neighbouring sleepers)
+# is the closed-loop switch sleeper_uplift_stiffness_kN_mm's, in analysis/catalogue.py.
 # The rails can hold a sleeper down with at most the weight of the panel they would have to lift:
 # rails 2 x 0.6 kN/m and sleepers 3.3 kN per 0.67 m, ~6 kN/m, over about pi / beta = 3 m of rail
 # (beta of a 60 kg/m rail on ballast ~1 /m): ~20 kN.

@@ -11,6 +11,7 @@ import ast
 import math
 import sys
 
+from analysis import catalogue
 from lib import bed_ranges, knobs, results
 
 
@@ -108,6 +109,21 @@ def non_negative(params, *names):
         require(isinstance(value, (int, float)) and not isinstance(value, bool), name,
                 f"must be a number, got {value!r}")
         require(math.isfinite(value) and value >= 0, name, f"must be >= 0 and finite, got {value!r}")
+
+
+def switch_in_range(params, *names):
+    """Each closed-loop switch in ``names`` is 0 (off, the paper's baseline) or within its physical range.
+
+    The ranges and their sources are the catalogue's (analysis/catalogue.py), the same the loop searches.
+    """
+    for name in names:
+        switch = catalogue.switches()[name]
+        value = params[name]
+        require(isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value), name,
+                f"must be a finite number, got {value!r}")
+        lo, hi = switch.bounds
+        require(value == 0 or lo <= value <= hi, name,
+                f"must be 0 (off) or lie in [{lo:g}, {hi:.3g}] {switch.unit} ({switch.source}), got {value!r}")
 
 
 def fraction(params, *names, open_low=True):

@@ -1,7 +1,7 @@
 """Result folders: one per run, written whole or not at all.
 
 ``results/<experiment>/<run>/`` holds series.csv, params.json, summary.json and
-figures. Everything is first written into a hidden sibling folder, which is
+figures (their names: analysis/layout.py). Everything is first written into a hidden sibling folder, which is
 renamed into place only when complete; a run that fails leaves nothing.
 """
 import os
@@ -10,7 +10,7 @@ import shutil
 import subprocess
 import time
 
-from analysis import io
+from analysis import io, layout
 
 
 def repo_root():
@@ -148,6 +148,18 @@ class RunFolder:
 
     def write_csv(self, name, frame):
         io.write_csv(self.file(name), frame)
+
+    def write_params(self, data):
+        """The run's parameters and provenance: ``params.json``."""
+        self.write_json(layout.PARAMS_FILE, data)
+
+    def write_summary(self, data):
+        """The run's figures: ``summary.json`` (what lib/sweep reads to call a row done)."""
+        self.write_json(layout.SUMMARY_FILE, data)
+
+    def write_series(self, frame):
+        """The run's time series: ``series.csv``."""
+        self.write_csv(layout.SERIES_FILE, frame)
 
     def __exit__(self, exc_type, exc, tb):
         if exc_type is not None:

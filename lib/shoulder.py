@@ -20,11 +20,11 @@ millimetre of slip.
 
 K is the switch (0 = off, the paper's baseline). Its physical range runs from
 the at-rest value (1 - sin(phi), ~0.3 for ballast) to Rankine's passive value,
-tan^2(45 deg + phi/2) (5.8 for phi = 45 deg); ``PRESSURE_COEFFICIENT_BOUNDS``.
+tan^2(45 deg + phi/2) (5.8 for phi = 45 deg): the switch's range, in the loop's catalogue
+(analysis/catalogue.py).
 
 Pure numpy (no yade): the resistance script and the tests both use it.
 """
-import math
 
 import numpy as np
 
@@ -32,8 +32,6 @@ GRAVITY_M_S2 = 9.81
 # China's ballasted main lines heap the shoulder 0.15 m above the sleeper top level (TB 10001, TB 10082).
 SHOULDER_HEAP_M = 0.15
 MOBILISATION_MM = 1.0
-# At rest (1 - sin 45 deg ~ 0.29) is the lower physical value; 0 is allowed (the switch off).
-PRESSURE_COEFFICIENT_BOUNDS = (0.0, math.tan(math.radians(45 + 45 / 2)) ** 2)
 
 
 def end_face_normal_force_N(pressure_coefficient, unit_weight_N_m3, top_width_m, bottom_width_m, height_m,

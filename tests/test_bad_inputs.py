@@ -6,6 +6,7 @@ import sys
 
 import pytest
 
+from analysis import catalogue
 from conftest import ROOT, requires_yade, run_yade
 
 SPECIMEN, RESISTANCE, TRACK, BED = (f"yade_scripts/{n}.py" for n in ("specimen", "resistance", "track", "bed"))
@@ -36,7 +37,18 @@ def _inputs(tmp):
         (TRACK, ["load=5"], "load"),
         (TRACK, [f"load={tmp}/huge.csv"], "huge.csv"),
         (SPECIMEN, ["no_such_parameter=1"], "no_such_parameter"),
-    ]
+    ] + _switches_just_outside()
+
+
+def _switches_just_outside():
+    """Every closed-loop switch just outside its catalogue range, in its experiment's script."""
+    script = {"specimen": SPECIMEN, "resistance": RESISTANCE, "track": TRACK}
+    cases = []
+    for name, switch in catalogue.switches().items():
+        lo, hi = switch.bounds
+        outside = [hi * 1.001] + ([lo * 0.999] if lo > 0 else [-1e-9])
+        cases += [(script[catalogue.experiment_of(name)], [f"{name}={v!r}"], name) for v in outside]
+    return cases
 
 
 @pytest.fixture(scope="module")

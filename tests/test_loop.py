@@ -98,12 +98,6 @@ def test_loop_finds_an_undeclared_rate_effect_in_the_specimen(tmp_path):
     assert runs[0]["series"] == "baseline" and len(runs) >= 3
 
 
-def test_loop_bounds_are_the_models_own():
-    # a value the loop may choose must be one the script accepts
-    assert loop.SWITCHES["shoulder_pressure_coefficient"].bounds == shoulder.PRESSURE_COEFFICIENT_BOUNDS
-    assert loop.SWITCHES["sleeper_uplift_stiffness_kN_mm"].bounds == bed_ranges.UPLIFT_STIFFNESS_BOUNDS_KN_MM
-
-
 def test_uplift_restraint_is_linear_up_to_the_panel_weight():
     cap = bed_ranges.UPLIFT_RESTRAINT_CAP_KN
     assert bed_ranges.uplift_restraint_kN(0.01, 300.0) == pytest.approx(3.0), "kN = kN/mm x mm"

@@ -55,6 +55,7 @@ import numpy as np
 from yade.wrapper import Sphere
 import pandas as pd
 
+from analysis import layout
 from analysis.figures import bed_figure
 from lib import bed, bed_check, gradation, monitors, shapes
 from lib import params as lp
@@ -166,11 +167,11 @@ report = {
 report.update(bed_check.measure(model))
 passed = report["check"]["passed"] or not p["enforce_check"]
 with results.RunFolder(p["results_dir"], "bed", run_name) as out:
-    out.write_json("bed.json", report)
+    out.write_json(layout.BED_FILE, report)
     if passed:
-        out.write_json("summary.json", report)  # what lib.sweep checks for a finished row: none for a failed check
+        out.write_summary(report)  # what lib.sweep checks for a finished row: none for a failed check
     out.write_csv("particles.csv", particles)
-    out.write_json("params.json", {"parameters": p, "bed_calibration": bed_cal, "provenance": results.provenance()})
+    out.write_params({"parameters": p, "bed_calibration": bed_cal, "provenance": results.provenance()})
     bed_figure(particles, out.file("bed.png"), title=f"bed {run_name}: {report['counts']}")
 print(f"bed: asphalt {report['asphalt_thickness_m']:.3f} m, ballast under sleeper {report['ballast_under_sleeper_m']:.3f} m, "
       f"max overlap {report['max_overlap_over_radius']:.3f} R -> {out.final}")

@@ -264,14 +264,14 @@ if inertial > 1e-3:
     print(f"biaxial: warning: inertial number {inertial:.2e} > 1e-3, not quasi-static", file=sys.stderr)
 
 with results.RunFolder(p["results_dir"], p["experiment"], run_name) as out:
-    out.write_csv("series.csv", series)
-    out.write_json("params.json", {"parameters": p, "calibration": bed_cal, "derived": {
+    out.write_series(series)
+    out.write_params({"parameters": p, "calibration": bed_cal, "derived": {
         "d50_m": model["d50_m"], "mean_disk_radius_m": model["mean_disk_radius_m"],
         "particle_density_kg_m3": rho, "thickness_m": model["thickness_m"], "strain_rate_1_s": strain_rate,
         "platen_speed_m_s": speed, "ballast_disks": bx.BALLAST_DISKS,
         "rolling_stiffness_N_m_rad_mean_disks": model["rolling_stiffness_N_m_rad"],
         "start_dt_s": model["start_dt_s"]}, "provenance": results.provenance()})
-    out.write_json("summary.json", summary)
+    out.write_summary(summary)
 print(f"biaxial: sigma3 {p['confining_kPa']:g} kPa, eta {eta:g}: peak "
       f"{angles['peak_friction_angle_deg']:.1f} deg, at 10 % {angles['friction_angle_at_10pct_deg']:.1f} deg, "
       f"dilatancy {angles['dilatancy_angle_deg']:.1f} deg; I {inertial:.1e}; {model['n_clumps']} clumps, "

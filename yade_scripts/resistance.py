@@ -124,16 +124,9 @@ def validate(p):
                 "settle_unbalanced", "settle_velocity_m_s", "dt_safety", "run_dt_safety")
     lp.stable_step(p, "dt_safety", lp.STEPPER_SAFETY_MAX, "YADE's stepper's safety coefficient")
     lp.stable_step(p, "run_dt_safety", lp.central_difference_limit(), "the stable limit measured on the beds, ~2 x the stepper's critical step; lib/params.central_difference_limit")
-    lp.non_negative(p, "local_damping", "rail_panel_load_kN")
+    lp.non_negative(p, "local_damping")
     lp.positive(p, "shoulder_mobilisation_mm")
-    lo, hi = shoulder.PRESSURE_COEFFICIENT_BOUNDS
-    lp.require(lo <= p["shoulder_pressure_coefficient"] <= hi, "shoulder_pressure_coefficient",
-               f"must lie in [{lo}, {hi:.2f}] (0 = off; at rest ~0.3 to Rankine passive for 45 deg), "
-               f"got {p['shoulder_pressure_coefficient']}")
-    lo, hi = bed_ranges.UPLIFT_STIFFNESS_BOUNDS_KN_MM
-    lp.require(lo <= p["sleeper_uplift_stiffness_kN_mm"] <= hi, "sleeper_uplift_stiffness_kN_mm",
-               f"must lie in [{lo}, {hi}] kN/mm (0 = free to rise; ~270 for a sleeper fastened to two "
-               f"60 kg/m rails), got {p['sleeper_uplift_stiffness_kN_mm']}")
+    lp.switch_in_range(p, "rail_panel_load_kN", "shoulder_pressure_coefficient", "sleeper_uplift_stiffness_kN_mm")
     lp.require(p["local_damping"] < 1, "local_damping", f"must be < 1, got {p['local_damping']}")
     lp.require(p["asphalt_thickness_m"] <= 0.5, "asphalt_thickness_m", f"must be <= 0.5 m, got {p['asphalt_thickness_m']}")
     lp.require(p["push_speed_m_s"] <= 0.5, "push_speed_m_s", f"must be <= 0.5 m/s (quasi-static), got {p['push_speed_m_s']}")
@@ -300,12 +293,12 @@ summary = {
     * (rows[-1]["iteration"] - rows[0]["iteration"]) / loop_time,
 }
 with results.RunFolder(p["results_dir"], "resistance", run_name) as out:
-    out.write_csv("series.csv", series)
-    out.write_json("params.json", {"parameters": p, "bed_calibration": bed_cal, "asphalt_calibration": asphalt_cal,
+    out.write_series(series)
+    out.write_params({"parameters": p, "bed_calibration": bed_cal, "asphalt_calibration": asphalt_cal,
                                    "derived": {**{k: v for k, v in model.items() if k not in ("ids",)},
                                                "sleeper_length_m": bed.SLEEPER_LENGTH_M},
                                    "provenance": results.provenance()})
-    out.write_json("summary.json", summary)
+    out.write_summary(summary)
     resistance_figure(series, insitu, fit, out.file("resistance.png"), title=f"resistance {run_name}")
     if vtk_dir:
         os.replace(vtk_dir, out.file("vtk"))

@@ -91,7 +91,8 @@ def validate(p):
     lp.stable_step(p, "dt_safety", lp.STEPPER_SAFETY_MAX, "YADE's stepper's safety coefficient")
     lp.require(p["density_scaling"] == 0 or p["density_scaling"] >= 1.0, "density_scaling",
                f"must be 0 (the resolution's) or >= 1 (1 = none), got {p['density_scaling']}")
-    lp.non_negative(p, "bond_viscosity", "local_damping", "bearing_stress_MPa")
+    lp.non_negative(p, "local_damping", "bearing_stress_MPa")
+    lp.switch_in_range(p, "bond_viscosity")
     lp.fraction(p, "stop_fraction", "coarse_area_fraction")
     lp.require(p["bond_range"] >= 1.0, "bond_range", f"must be >= 1, got {p['bond_range']}")
     lp.require(p["local_damping"] < 1.0, "local_damping", f"must be < 1, got {p['local_damping']}")
@@ -235,12 +236,12 @@ if inertial_number >= 1e-3:
     print(f"specimen: warning: inertial number {inertial_number:.2e} >= 1e-3, not quasi-static", file=sys.stderr)
 
 with results.RunFolder(p["results_dir"], "specimen", run_name) as out:
-    out.write_csv("series.csv", series)
-    out.write_json("params.json", {"parameters": p, "calibration": cal, "derived": {
+    out.write_series(series)
+    out.write_params({"parameters": p, "calibration": cal, "derived": {
         "fine_radius_m": model["fine_radius_m"], "thickness_m": model["thickness_m"], "width_m": spec.WIDTH_M,
         "platen_speed_m_s": platen_speed, "density_scaling": density_scaling, "sample_steps_at_start": sample_steps_at_start,
         "sample_steps_at_end": sample_steps()}, "provenance": results.provenance()})
-    out.write_json("summary.json", summary)
+    out.write_summary(summary)
     specimen_figure(series, lab, fit, out.file("specimen.png"), title=f"specimen {run_name}")
     if p["observations"]:  # last in the folder: a failure here leaves no results either
         observations.write_or_exit(

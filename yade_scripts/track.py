@@ -160,9 +160,8 @@ def validate(p):
     lp.stable_step(p, "dt_safety", lp.STEPPER_SAFETY_MAX, "YADE's stepper's safety coefficient")
     # the run's step is cut by the dashpots' own factor sqrt(1 + xi^2) - xi below, so the undamped limit holds
     lp.stable_step(p, "run_dt_safety", lp.central_difference_limit(), "the stable limit measured on the beds, ~2 x the stepper's critical step; lib/params.central_difference_limit")
-    lp.non_negative(p, "local_damping", "ballast_viscous_damping")
-    lp.require(p["ballast_viscous_damping"] <= 1, "ballast_viscous_damping",
-               f"must be <= 1 (critical damping), got {p['ballast_viscous_damping']}")
+    lp.non_negative(p, "local_damping")
+    lp.switch_in_range(p, "ballast_viscous_damping")
     lp.require(p["load_start_s"] == "peak" or (isinstance(p["load_start_s"], (int, float)) and p["load_start_s"] >= 0),
                "load_start_s", f"must be 'peak' or a time >= 0 s, got {p['load_start_s']!r}")
     lp.require(p["local_damping"] < 1, "local_damping", f"must be < 1, got {p['local_damping']}")
@@ -307,12 +306,12 @@ summary = {
 if p["load"] != "eq2":
     summary["ballast_spectrum"] = track_analysis.ballast_spectrum_peak(series)
 with results.RunFolder(p["results_dir"], p["experiment"], run_name) as out:
-    out.write_csv("series.csv", series)
-    out.write_json("params.json", {"parameters": p, "bed_calibration": bed_cal, "asphalt_calibration": asphalt_cal,
+    out.write_series(series)
+    out.write_params({"parameters": p, "bed_calibration": bed_cal, "asphalt_calibration": asphalt_cal,
                                    "load_metadata": load_meta,
                                    "derived": {k: v for k, v in model.items() if k not in ("ids",)},
                                    "provenance": results.provenance()})
-    out.write_json("summary.json", summary)
+    out.write_summary(summary)
     track_figure(series, monitors.LAYERS, out.file("track.png"), title=f"{p['experiment']} {run_name}")
     if p["observations"]:  # last in the folder: a failure here leaves no results either
         observations.write_or_exit(

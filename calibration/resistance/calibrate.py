@@ -34,6 +34,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, ROOT)
 
+from analysis import layout  # noqa: E402
 from analysis import resistance as eq1  # noqa: E402
 from analysis.io import read_columns, write_json  # noqa: E402
 from calibration import loop  # noqa: E402
@@ -97,7 +98,7 @@ def main(argv=None):
     settings = (f"bed_calibration='{os.path.abspath(args.parameters)}'",)
     model = loop.Model(exp, args.results, args.resolution, os.path.join(ROOT, exp.measured), settings)
     base_csv = model.baseline()
-    with open(os.path.join(os.path.dirname(base_csv), "summary.json")) as stream:
+    with open(os.path.join(os.path.dirname(base_csv), layout.SUMMARY_FILE)) as stream:
         made_with = json.load(stream).get("ballast_friction")
     if made_with is None or not np.isclose(made_with, current):
         print(f"calibrate-resistance: the baseline run {base_csv} was made with ballast_friction {made_with}, "

@@ -33,7 +33,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, ROOT)
 
-from analysis import io, stress_strain  # noqa: E402
+from analysis import io, layout, stress_strain  # noqa: E402
 from calibration.specimen import lab_curve  # noqa: E402
 from lib import knobs, sweep  # noqa: E402
 
@@ -66,7 +66,7 @@ def run_batch(cal, seeds, resolution, results, tag, engine="local"):
         if failed:
             raise SystemExit(f"calibrate: {len(failed)} of {len(seeds)} specimen runs failed: {', '.join(failed)} "
                              f"(logs in {os.path.join(results, 'specimen', 'logs')})")
-    return [io.read_json(os.path.join(results, "specimen", f"{tag}-s{seed}", "summary.json")) for seed in seeds]
+    return [io.read_json(layout.summary_path(results, "specimen", f"{tag}-s{seed}")) for seed in seeds]
 
 
 def k_total(start, cal):
