@@ -9,8 +9,9 @@ from conftest import ROOT
 def test_analysis_and_loads_never_import_yade():
     code = ("import sys, importlib, pkgutil, analysis, loads\n"
             "for pkg in (analysis, loads):\n"
-            "    for m in [m for m in pkgutil.iter_modules(pkg.__path__) if m.name != '__main__']:\n"
-            "        importlib.import_module(pkg.__name__ + '.' + m.name)\n"
+            "    for m in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + '.'):\n"
+            "        if not m.name.endswith('__main__'):\n"
+            "            importlib.import_module(m.name)\n"
             "bad = [m for m in sys.modules if m == 'yade' or m.startswith('yade.')]\n"
             "assert not bad, bad\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)

@@ -1,4 +1,4 @@
-"""The study report (analysis/report.py) built from the fixture tree tests/fixtures/report_results/.
+"""The study report (analysis/report/) built from the fixture tree tests/fixtures/report_results/.
 
 The fixture holds made-up numbers (see its README.md); the tests add tiny PNG files where the
 study writes its figures. No yade, no simulation: each test takes about a second.
@@ -336,8 +336,12 @@ def test_register_cli_adds_the_report_subcommand(results_tree, tmp_path, capsys)
 
 def test_never_imports_yade():
     assert "yade" not in sys.modules
-    with open(report.__file__, encoding="utf-8") as stream:
-        assert not re.search(r"^\s*(import|from)\s+yade", stream.read(), re.M)
+    folder = os.path.dirname(report.__file__)
+    modules = sorted(f for f in os.listdir(folder) if f.endswith(".py"))
+    assert {"__init__.py", "render.py", "derived.py"} <= set(modules)
+    for name in modules:
+        with open(os.path.join(folder, name), encoding="utf-8") as stream:
+            assert not re.search(r"^\s*(import|from)\s+yade", stream.read(), re.M), name
 
 
 # --------------------------------------------------------------------------- pure functions

@@ -1,0 +1,256 @@
+"""Figures of the report: the PNG files the runs wrote, each captioned with the paper figure it reproduces
+(:func:`run_figures`), and the comparison figures drawn here from the series files, ours beside the paper's
+curves (:func:`comparison_figures`)."""
+import os
+from dataclasses import dataclass
+from io import BytesIO
+
+import numpy as np
+
+from analysis.paper import LAYERS, SPEEDS_KMH, THICKNESSES_CM, eq1_label
+from analysis.paper import eq1_fit as paper_resistance_fit
+from analysis.paper import value as paper_value
+from analysis.report.derived import MISSING, eq1, paper_specimen_curve, table4_curve
+from analysis.report.measures import reference_insitu_curve, reference_lab_curve
+from analysis.report.tree import _runs_with, format_provenance
+
+
+@dataclass
+class Figure:
+    """A figure for the report: PNG bytes, caption, and where it came from."""
+
+    caption: str
+    png: bytes
+    source: str
+    made_here: bool = False
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _png(fig):
+    plt = _pyplot()
+    buf = BytesIO()
+    fig.tight_layout()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _read_png(path):
+    with open(path, "rb") as stream:
+        data = stream.read()
+    return data if data.startswith(b"\x89PNG") else None
+
+
+def run_figures(tree, extras=None):
+    """Every figure the runs wrote, each captioned with the paper figure it reproduces (list of Figure).
+
+    ``extras`` (from :func:`collect_ours`) gives the runs behind the sweep figures, in sweep order.
+    """
+    extras = extras or {}
+    specs = []
+    for run in _runs_with(tree, "specimen", "specimen.png"):
+        path = tree.path("specimen", run, "specimen.png")
+        if run.startswith("seed"):
+            specs.append((path, f"Fig. 4 (§2.1): uniaxial compression, laboratory curve (rebuilt from the paper's fit) "
+                                f"vs our DEM run {run}", "specimen", run))
+    for run in _runs_with(tree, "bed", "bed.png"):
+        path = tree.path("bed", run, "bed.png")
+        specs.append((path, f"Fig. 9 (§2.2): the ballast bed model, run {run}", "bed", run))
+    for run in _runs_with(tree, "resistance", "resistance.png"):
+        path = tree.path("resistance", run, "resistance.png")
+        specs.append((path, f"Figs. 5-9 and Eq. 1 (§2.2): longitudinal resistance against sleeper displacement, run "
+                            f"{run}, with the in-situ curve rebuilt from the paper's fit", "resistance", run))
+    if tree.exists("thickness", "thickness.png"):
+        runs = extras.get("thickness_runs") or _runs_with(tree, "thickness", "summary.json")
+        specs.append((tree.path("thickness", "thickness.png"),
+                      "Figs. 12-14 (§3.1-3.3): velocity, displacement and stress by layer for 8/16/24 cm of asphalt",
+                      "thickness", runs))
+    for run in _runs_with(tree, "thickness", "track.png"):
+        path = tree.path("thickness", run, "track.png")
+        specs.append((path, f"Figs. 12-14 (§3.1-3.3): load, velocity, displacement and stress of each layer, "
+                            f"thickness run {run}", "thickness", run))
+    if tree.exists("speed", "speed_spectra.png"):
+        runs = extras.get("speed_runs") or _runs_with(tree, "speed", "summary.json")
+        specs.append((tree.path("speed", "speed_spectra.png"),
+                      "Fig. 16 (§3.4): ballast acceleration spectra at 80/120/160 km/h (SYNTHESIZED loads)",
+                      "speed", runs))
+    if tree.exists("resistance", "rate_seeds.png"):
+        specs.append((tree.path("resistance", "rate_seeds.png"),
+                      "§2.2 push rate over packings: each packing's resistance at the default rate and at the paper's "
+                      "1 mm/s, and the level differences against the ±2 % asked", "resistance",
+                      _runs_with(tree, "resistance", "summary.json")))
+    if tree.exists("speed_seeds", "speed_seeds.png"):
+        specs.append((tree.path("speed_seeds", "speed_seeds.png"),
+                      "Fig. 16 (§3.4) over packings: each run's spectrum peak, centroid and peak acceleration against "
+                      "speed, mean ± SD per speed (SYNTHESIZED loads; with make speed's seed-1 runs)",
+                      "speed_seeds", _runs_with(tree, "speed_seeds", "summary.json")))
+    for run in _runs_with(tree, "speed", "track.png"):
+        path = tree.path("speed", run, "track.png")
+        specs.append((path, f"Figs. 15-16 (§3.4): response to the synthesized train load, speed run {run}",
+                      "speed", run))
+    figures = []
+    for path, caption, experiment, runs in specs:
+        png = _read_png(path)
+        if png is None:
+            tree.warnings.append(f"{os.path.relpath(path, tree.root)}: not a PNG file; left out")
+            continue
+        runs = [runs] if isinstance(runs, str) else list(runs)
+        prov = format_provenance(tree, experiment, runs) if runs else MISSING
+        figures.append(Figure(caption=f"{caption}. {prov}.", png=png, source=os.path.relpath(path, tree.root)))
+    return figures
+
+
+def specimen_comparison_figure(series_by_run):
+    """Ours beside the paper (Fig. 4 / Table 1): our curves, the rebuilt lab curve, the paper's simulated fit.
+
+    ``series_by_run``: {run: DataFrame with strain (-) and stress_MPa}. Returns PNG bytes or None.
+    """
+    series_by_run = {r: s for r, s in series_by_run.items()
+                     if s is not None and {"strain", "stress_MPa"} <= set(s.columns)}
+    if not series_by_run:
+        return None
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    e, s = reference_lab_curve()
+    ax.plot(e, s, "k-", lw=2, label="laboratory (rebuilt from Table 1 fit)")
+    e, s = paper_specimen_curve("sim")
+    ax.plot(e, s, "k--", lw=1.5, label="paper's PFC2D fit (Table 1, peak 5.42 MPa)")
+    for run, series in sorted(series_by_run.items()):
+        ax.plot(series["strain"], series["stress_MPa"], lw=1, alpha=0.8, label=f"ours: {run}")
+    ax.set_xlabel("axial strain (-)")
+    ax.set_ylabel("axial stress (MPa)")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize=7)
+    ax.set_title("uniaxial compression: ours vs the paper (Fig. 4, Table 1)", fontsize=9)
+    return _png(fig)
+
+
+def resistance_comparison_figure(series_by_run):
+    """Ours beside Eq. 1: our series, the in-situ curve (calibration CSV) and the paper's simulated fit. PNG or None."""
+    series_by_run = {r: s for r, s in (series_by_run or {}).items()
+                     if s is not None and {"displacement_mm", "resistance_kN"} <= set(s.columns)}
+    if not series_by_run:
+        return None
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    y, q = reference_insitu_curve()
+    ax.plot(y, q, "k-", lw=2, label=f"in situ: {eq1_label('meas')} (rebuilt)")
+    ax.plot(y, eq1(y, paper_resistance_fit("sim")), "k--", lw=1.5, label=f"paper's PFC2D: {eq1_label('sim')}")
+    for run, series in sorted(series_by_run.items()):
+        ax.plot(series["displacement_mm"], series["resistance_kN"], lw=1, label=f"ours: {run}")
+    ax.set_xlabel("sleeper displacement y (mm)")
+    ax.set_ylabel("longitudinal resistance Q (kN)")
+    ax.set_xlim(left=0)
+    ax.legend(fontsize=7)
+    ax.set_title("longitudinal resistance: ours vs the paper (Eq. 1)", fontsize=9)
+    return _png(fig)
+
+
+def velocity_comparison_figure(series):
+    """Ours beside Table 4: our velocity per layer (16 cm run) and the paper's fitted curves. PNG or None."""
+    if series is None or "time_s" not in series:
+        return None
+    layers = [x for x in LAYERS if f"{x}_velocity_m_s" in series]
+    if not layers:
+        return None
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(layers), 1, figsize=(6.4, 1.9 * len(layers)), sharex=True)
+    axes = np.atleast_1d(axes)
+    t = series["time_s"].to_numpy(float)
+    t = t - t[0]
+    tt = np.linspace(0.0, max(float(t[-1]), 0.3), 600)
+    for ax, layer in zip(axes, layers):
+        ax.plot(tt, table4_curve(layer, tt), "k--", lw=1.2,
+                label=f"paper Table 4: A={paper_value(f'table4.A_{layer}'):g}, f={paper_value(f'table4.f_{layer}'):g} Hz")
+        ax.plot(t, series[f"{layer}_velocity_m_s"], lw=1, label="ours (16 cm)")
+        ax.set_ylabel(f"{layer} v (m/s)", fontsize=8)
+        ax.legend(fontsize=7, loc="lower right")
+    axes[-1].set_xlabel("time (s)")
+    axes[0].set_title("vertical velocity: ours vs the paper's Table 4 fits", fontsize=9)
+    return _png(fig)
+
+
+def thickness_comparison_figure(ours):
+    """Paper vs ours, displacement (cm) and stress (MPa) by layer and thickness (Figs. 13-14). PNG or None."""
+    layers = ("ballast", "asphalt", "subgrade")
+    if all(ours[f"{q}.{cm}.{x}"].value is None for q in ("disp", "stress") for cm in THICKNESSES_CM for x in layers):
+        return None
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+    width = 0.13
+    for ax, (q, label) in zip(axes, (("disp", "peak displacement (cm)"), ("stress", "peak stress (MPa)"))):
+        for i, cm in enumerate(THICKNESSES_CM):
+            x = np.arange(len(layers)) + (i - 1) * 2 * width
+            ax.bar(x - width / 2, [paper_value(f"{q}.{cm}.{l}") for l in layers], width, color=f"C{i}", alpha=0.45,
+                   hatch="//", label=f"paper {cm} cm")
+            vals = [ours[f"{q}.{cm}.{l}"].value for l in layers]
+            ax.bar(x + width / 2, [np.nan if v is None else v for v in vals], width, color=f"C{i}",
+                   label=f"ours {cm} cm")
+        ax.set_xticks(np.arange(len(layers)))
+        ax.set_xticklabels(layers)
+        ax.set_ylabel(label)
+        ax.legend(fontsize=6, ncol=2)
+    axes[0].set_title("Fig. 13: paper (hatched) vs ours", fontsize=9)
+    axes[1].set_title("Fig. 14: paper (hatched) vs ours", fontsize=9)
+    return _png(fig)
+
+
+def speed_comparison_figure(ours):
+    """Paper vs ours, spectrum peak frequency (Hz) and amplitude (g) against speed (Fig. 16). PNG or None."""
+    if all(ours[f"speed.{k}_{v}"].value is None for k in ("freq", "amp") for v in SPEEDS_KMH):
+        return None
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
+    v = [float(s) for s in SPEEDS_KMH]
+    for ax, (k, label) in zip(axes, (("freq", "peak frequency (Hz)"), ("amp", "peak amplitude (g)"))):
+        ax.plot(v, [paper_value(f"speed.{k}_{s}") for s in SPEEDS_KMH], "ks--", label="paper")
+        ours_v = [ours[f"speed.{k}_{s}"].value for s in SPEEDS_KMH]
+        ax.plot(v, [np.nan if x is None else x for x in ours_v], "o-", color="C0", label="ours (synthesized loads)")
+        ax.set_xlabel("train speed (km/h)")
+        ax.set_ylabel(label)
+        ax.legend(fontsize=7)
+    axes[0].set_title("Fig. 16: spectrum peak vs speed", fontsize=9)
+    return _png(fig)
+
+
+def comparison_figures(tree, ours, extras):
+    """The figures drawn by the report itself: ours beside the paper's curves (list of Figure; notes for missing)."""
+    figures, notes = [], []
+    specs = (
+        (lambda: specimen_comparison_figure(extras.get("specimen_series") or {}),
+         "Fig. 4 / Table 1 (§2.1), drawn by the report: our stress-strain curves beside the laboratory curve "
+         "(calibration/specimen/lab_curve.csv, rebuilt from the paper's fit) and the paper's simulated two-stage fit "
+         "σ = 88217ε - 1.21ε² + 5.72ε³ (kPa) to 5.42 MPa, then (ε/εp)^-1.18",
+         "specimen series.csv", "specimen", extras.get("specimen_runs") or []),
+        (lambda: resistance_comparison_figure(extras.get("resistance_series")),
+         "Eq. 1 (§2.2), drawn by the report: our resistance series beside the in-situ fit "
+         "Q = 8.59 - 17.55y + 30.01y^(3/4) (calibration/resistance/insitu_curve.csv) and the paper's simulated fit "
+         "Q = 2.63 - 13.01y + 27.26y^(3/4)", "resistance series.csv", "resistance", extras.get("resistance_runs") or []),
+        (lambda: velocity_comparison_figure(extras.get("thickness_series_16")),
+         "Table 4 / Fig. 12 (§3.1), drawn by the report: our velocity records (16 cm run) beside the paper's fitted "
+         "curves A(-1 - sin(2πft - π/2))", "thickness 16 cm series.csv", "thickness",
+         [extras["thickness_run_16"]] if extras.get("thickness_run_16") else []),
+        (lambda: thickness_comparison_figure(ours),
+         "Figs. 13-14 (§3.2-3.3), drawn by the report: the paper's displacements and stresses (hatched) beside ours",
+         "thickness/summary.json", "thickness", extras.get("thickness_runs") or []),
+        (lambda: speed_comparison_figure(ours),
+         "Fig. 16 (§3.4), drawn by the report: spectrum peak frequency and amplitude against speed, paper and ours "
+         "(our loads are synthesized)", "speed/summary.json", "speed", extras.get("speed_runs") or []),
+    )
+    for make, caption, source, experiment, runs in specs:
+        png = make()
+        if png is None:
+            notes.append(f"{caption.split(',')[0]}: {MISSING} (no {source})")
+            continue
+        figures.append(Figure(caption=f"{caption}. {format_provenance(tree, experiment, runs)}.", png=png,
+                              source=f"drawn by analysis/report/figures.py from {source}", made_here=True))
+    return figures, notes
