@@ -5,6 +5,7 @@ study writes its figures. No yade, no simulation: each test takes about a second
 """
 import json
 import argparse
+import math
 import os
 import re
 import shutil
@@ -38,12 +39,26 @@ def tiny_png(width=4, height=3):
             + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
 
 
+def speed_series(kmh, rows=400, step_s=1e-4):
+    """A made-up speed-run series.csv (time_s, ballast_velocity_m_s: a 40 Hz tone and a faster one), as text."""
+    lines = ["# FIXTURE: made-up numbers for tests/test_report.py, not a result of the study",
+             "time_s,ballast_velocity_m_s"]
+    for i in range(rows):
+        t = i * step_s
+        v = 1e-3 * math.sin(2 * math.pi * 40 * t) + 1e-4 * kmh / 80 * math.sin(2 * math.pi * 900 * t)
+        lines.append(f"{t:.6g},{v:.6g}")
+    return "\n".join(lines) + "\n"
+
+
 def copy_fixture(folder):
-    """A copy of the fixture tree in ``folder``/results with a tiny PNG at every figure the study writes."""
+    """A copy of the fixture tree in ``folder``/results with a tiny PNG at every figure the study writes and a
+    small series.csv in each speed run (for the report's spectra figure)."""
     tree = folder / "results"
     shutil.copytree(FIXTURE, tree)
     for rel in FIGURE_FILES:
         (tree / rel).write_bytes(tiny_png())
+    for kmh in (80, 120, 160):
+        (tree / "speed" / f"v{kmh}kmh" / "series.csv").write_text(speed_series(kmh))
     return tree
 
 
@@ -231,12 +246,12 @@ def test_figures_are_embedded_and_captioned(built):
     assert sources and all(s.startswith("data:image/png;base64,") for s in sources)
     assert not re.search(r"<(link|script)\b", page)
     assert "http://" not in page and "https://" not in page
-    # every figure file of the tree, plus the five comparison figures drawn by the report
-    assert len(sources) == len(FIGURE_FILES) + 5
+    # every figure file of the tree, plus the six comparison figures drawn by the report
+    assert len(sources) == len(FIGURE_FILES) + 6
     for rel in FIGURE_FILES:
         assert f"source: {rel}" in md
     for fig in ("Fig. 4 (§2.1)", "Fig. 9 (§2.2)", "Figs. 5-9 and Eq. 1", "Figs. 12-14", "Fig. 16 (§3.4)",
-                "Table 4 / Fig. 12", "Figs. 13-14 (§3.2-3.3), drawn by the report"):
+                "Fig. 12 / Table 4", "Figs. 13-14 (§3.2-3.3), drawn by the report"):
         assert fig in md, fig
     assert "insitu_curve.csv" in md
 
@@ -246,7 +261,7 @@ def test_header_states_the_speed_loads_are_synthesized(built):
     head = md.split("## 1.")[0]
     assert "SYNTHESIZED" in head and "not measured" in head
     assert "80 km/h: synthesized" in head
-    assert "SYNTHESIZED" in page.split("<h2>")[0]
+    assert "SYNTHESIZED" in page.split("<h2>1.")[0]
 
 
 def test_closed_loop_table(results_tree, tmp_path):
@@ -472,3 +487,112 @@ def test_the_push_rate_paragraph_reads_the_studys_rate_from_its_run(results_tree
     text = section(md, "Push rate of the resistance test over packings")
     assert "make study's resistance pushed at 20 mm/s, not the paper's 1 mm/s" in text
     assert "make study pushes at the paper's" not in text
+
+
+# --------------------------------------------------------------------------- the report opens at a glance
+def status_row(md, title_start):
+    """The status table's row whose experiment starts with ``title_start``, as a dict by column."""
+    from analysis.report.status import STATUS_HEADERS
+
+    table = md.split("## Status")[1].split("\n\n")[1]
+    for line in table.splitlines()[2:]:
+        cells = [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
+        if cells[0].startswith(title_start):
+            return dict(zip(STATUS_HEADERS, cells))
+    raise AssertionError(f"no status row {title_start}")
+
+
+def test_the_status_table_is_the_first_block(built, results_tree):
+    from analysis.report.status import EXPERIMENTS, STATUS_HEADERS
+
+    md, page, _ = built
+    blocks, info = report.build_document(str(results_tree), with_figures=False)
+    assert blocks[0][0] == "h1"
+    assert blocks[1] == ("h2", "Status: does our study reproduce the paper?")
+    assert blocks[2][0] == "table" and blocks[2][1] == STATUS_HEADERS
+    assert [row[0] for row in blocks[2][2]] == [title for _, title, _, _ in EXPERIMENTS]
+    assert set(info["status"]) == {name for name, _, _, _ in EXPERIMENTS}
+    # summary.md and index.html: the first section heading is the status, the first table is its table
+    assert re.findall(r"^## .*", md, re.M)[0] == "## Status: does our study reproduce the paper?"
+    assert md.split("## Status")[1].split("\n\n")[1].startswith("| experiment | status |")
+    assert page.index("<h2>Status") < page.index("<table>") < page.index("<h2>1. Results present")
+    assert page.split("<table>")[1].startswith("<thead><tr><th>experiment</th><th>status</th>")
+    assert "Status rule (analysis/report/status.py)" in md and "±10 %" in md
+
+
+def test_statuses_follow_the_rule_on_both_sides_of_the_tolerance():
+    from analysis.report.status import NOT, PARTLY, REPRODUCED, TOLERANCE_PERCENT, check_met, experiment_status
+    from analysis.report.tree import Measure
+
+    paper = report.PAPER["specimen.peak_sim"]["value"]
+    for factor, met in ((1 + 0.999 * TOLERANCE_PERCENT / 100, True), (1 + 1.001 * TOLERANCE_PERCENT / 100, False),
+                        (1 - 0.999 * TOLERANCE_PERCENT / 100, True), (1 - 1.001 * TOLERANCE_PERCENT / 100, False)):
+        assert check_met("specimen.peak_sim", {"specimen.peak_sim": Measure(value=paper * factor)})[0] is met, factor
+    assert check_met("specimen.peak_sim", {"specimen.peak_sim": Measure()}) == (None, "missing")
+    assert experiment_status([True, True], [True]) == REPRODUCED
+    assert experiment_status([True, False], [True]) == PARTLY
+    assert experiment_status([False, False], [True]) == NOT      # a trend alone is not a reproduction
+    assert experiment_status([True, None]) == "missing"
+
+
+@pytest.mark.parametrize("factor, status", [(1.0999, "reproduced"), (1.1001, "partly")])
+def test_the_report_status_flips_at_the_tolerance(results_tree, tmp_path, factor, status):
+    summary = results_tree / "specimen" / "summary.json"
+    data = json.loads(summary.read_text())
+    data.update(peak_stress_MPa=report.PAPER["specimen.peak_sim"]["value"] * factor,
+                r2_pre_peak=report.PAPER["specimen.r2_pre"]["value"], r2_post_peak=report.PAPER["specimen.r2_post"]["value"])
+    summary.write_text(json.dumps(data))
+    md, page = build(results_tree, tmp_path / "report")
+    row = status_row(md, "Specimen")
+    assert row["status"] == status
+    assert row["checks met"].startswith("3 of 3" if status == "reproduced" else "2 of 3")
+    assert f'<td class="status-{status}">{status}</td>' in page
+
+
+def test_no_absolute_path_appears_in_the_output(results_tree, tmp_path):
+    md, page = build(results_tree, tmp_path / "report")
+    text = md + re.sub(r"data:image/png;base64,[^\"]*", "", page)
+    for path in (str(tmp_path), ROOT, os.path.expanduser("~")):
+        assert path not in text, path
+    assert not re.search(r"(?:^|[\s(\"'=])/(?:tmp|work|home|root|usr|var)/", text, re.M)
+    assert "results/ (given as --results, outside the repository)" in md
+    # inside the repository the folder is named relative to it
+    assert report.render.shown_path(FIXTURE) == os.path.join("tests", "fixtures", "report_results")
+
+
+def test_headline_figures_come_first_in_the_stated_order(built):
+    from analysis.report.figures import HEADLINE_FIGURES
+
+    md, page, _ = built
+    head = md.split("## 1. Results present")[0]
+    captions = re.findall(r"^\*\*Figure (\d+)\.\*\* (.*)$", head, re.M)
+    assert [int(n) for n, _ in captions] == [1, 2, 3, 4]
+    assert [c.split(" ")[0] + " " + c.split(" ")[1] for _, c in captions] == list(HEADLINE_FIGURES)
+    assert "min-max band" in captions[0][1] and "lab_curve.csv" in captions[0][1]
+    assert "insitu_curve.csv" in captions[1][1]
+    assert head.index("## Status") < head.index("## Headline figures") < head.index("**Figure 1.**")
+    html_head = page.split("<h2>1. Results present")[0]
+    assert html_head.count('<figure class="headline">') == 4
+    assert [re.sub(r"<[^>]+>", "", c).split(" ", 2)[2].startswith(fig) for c, fig in
+            zip(re.findall(r"<figcaption>(.*?)</figcaption>", html_head), HEADLINE_FIGURES)] == [True] * 4
+
+
+def test_every_row_names_where_its_number_comes_from(built):
+    import importlib
+
+    md, page, _ = built
+    rows = md_rows(md)
+    column = MD_COLUMNS["read from ← computed by"]
+    for key in ALL_IDS:
+        cell = rows[key][column]
+        assert "←" in cell or cell == "not recorded", f"{key}: {cell!r}"
+    assert "analysis.stress_strain.fit_two_stage" in rows["specimen.peak_sim"][column]
+    assert "specimen/{seed1,seed2}/params.json" in rows["specimen.peak_sim"][column]
+    assert "thickness/t16cm/params.json" in rows["disp.16.ballast"][column]
+    assert "analysis.track.layer_summary" in rows["disp.16.ballast"][column]
+    # every function the column names exists
+    named = set(re.findall(r"\banalysis(?:\.[a-z_]+){2,}", " ".join(r[column] for r in rows.values() if len(r) > column)))
+    assert len(named) > 10
+    for name in named:
+        module, _, attr = name.rpartition(".")
+        assert hasattr(importlib.import_module(module), attr), name

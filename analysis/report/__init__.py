@@ -12,18 +12,24 @@ a simulation.
 
 Contents
 --------
-1. Header: where the numbers come from; the speed-study load files are
-   synthesized, not measured.
+0. The status table (``status``): per experiment of the paper, reproduced /
+   partly / not / missing by one stated rule, with its headline figure; then
+   where the numbers come from (the results folder relative to the repository,
+   no absolute path), the banner that the speed-study loads are synthesized, and
+   the headline figures: Fig. 4 (the seeds' mean and band against the laboratory
+   curve), Fig. 9 / Eq. 1, Fig. 12 (Table 4), Fig. 16 (spectra).
+1. The results present.
 2. One table per part of the paper: every number the paper reports (``PAPER``,
    with its section), ours (converted to the paper's unit, with resolution,
    seeds, YADE version and wall time of the runs behind it), the difference
    (absolute and %), and for trend rows (``TRENDS``) whether our runs show the
-   trend the paper states. A second table (:func:`derived_values`) holds numbers
+   trend the paper states; each row's last column names the file and key our
+   number is read from and the function that computed it. A second table (:func:`derived_values`) holds numbers
    that follow from the paper's published fits but are not printed in it.
 3. The closed-loop table (``results/loop/*.json``).
 4. "Paper figures that look physically doubtful", with our numbers where present.
 5. Figures: every figure the runs wrote, each captioned with the paper figure it
-   reproduces, and comparison figures drawn here from the series files.
+   reproduces, and the other comparison figures drawn here.
 6. How the paper was read where it is ambiguous.
 
 Missing results
@@ -44,6 +50,7 @@ Modules
 ``derived``   pure numbers: formatting, differences, trends, values derived from the paper's fits.
 ``tree``      reading the results tree (ResultsTree, Measure, provenance, results/loop/).
 ``measures``  our number for every row of the paper's tables (collect_ours), the reference curves.
+``status``    the status table that opens the report, and its rule.
 ``prose``     the tables and paragraphs (comparison tables, doubtful figures, READINGS).
 ``figures``   the runs' figures and the comparison figures drawn here.
 ``render``    the document, Markdown and HTML, build_report and the command line.

@@ -108,29 +108,55 @@ def run_figures(tree, extras=None):
     return figures
 
 
+def seed_band(series_by_run, points=200):
+    """The seeds' curves on a common strain grid (0 to the smallest largest strain of the runs).
+
+    ``series_by_run``: {run: DataFrame with strain (-) and stress_MPa}. Returns (strain, mean, min, max)
+    arrays (stress in MPa), or None without a usable run.
+    """
+    curves = []
+    for series in series_by_run.values():
+        e, s = series["strain"].to_numpy(float), series["stress_MPa"].to_numpy(float)
+        ok = np.isfinite(e) & np.isfinite(s)
+        e, s = e[ok], s[ok]
+        if len(e) >= 2:
+            order = np.argsort(e, kind="stable")
+            curves.append((e[order], s[order]))
+    if not curves:
+        return None
+    grid = np.linspace(0.0, min(float(e[-1]) for e, _ in curves), points)
+    stack = np.array([np.interp(grid, e, s) for e, s in curves])
+    return grid, stack.mean(axis=0), stack.min(axis=0), stack.max(axis=0)
+
+
 def specimen_comparison_figure(series_by_run):
-    """Ours beside the paper (Fig. 4 / Table 1): our curves, the rebuilt lab curve, the paper's simulated fit.
+    """Ours beside the paper (Fig. 4 / Table 1): the seeds' mean curve and their min-max band, the laboratory
+    curve (calibration/specimen/lab_curve.csv) and the paper's simulated fit.
 
     ``series_by_run``: {run: DataFrame with strain (-) and stress_MPa}. Returns PNG bytes or None.
     """
     series_by_run = {r: s for r, s in series_by_run.items()
                      if s is not None and {"strain", "stress_MPa"} <= set(s.columns)}
-    if not series_by_run:
+    band = seed_band(series_by_run)
+    if band is None:
         return None
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     e, s = reference_lab_curve()
-    ax.plot(e, s, "k-", lw=2, label="laboratory (rebuilt from Table 1 fit)")
+    ax.plot(e, s, "k-", lw=2, label="laboratory (calibration/specimen/lab_curve.csv)")
     e, s = paper_specimen_curve("sim")
     ax.plot(e, s, "k--", lw=1.5, label="paper's PFC2D fit (Table 1, peak 5.42 MPa)")
-    for run, series in sorted(series_by_run.items()):
-        ax.plot(series["strain"], series["stress_MPa"], lw=1, alpha=0.8, label=f"ours: {run}")
+    grid, mean, low, high = band
+    n = len(series_by_run)
+    if n > 1:
+        ax.fill_between(grid, low, high, color="C0", alpha=0.25, lw=0, label=f"ours: min-max of {n} seeds")
+    ax.plot(grid, mean, color="C0", lw=1.8, label=f"ours: mean of {n} seed{'s' if n > 1 else ''}")
     ax.set_xlabel("axial strain (-)")
     ax.set_ylabel("axial stress (MPa)")
     ax.set_xlim(left=0)
     ax.set_ylim(bottom=0)
     ax.legend(fontsize=7)
-    ax.set_title("uniaxial compression: ours vs the paper (Fig. 4, Table 1)", fontsize=9)
+    ax.set_title("Fig. 4: uniaxial compression, our seeds against the laboratory curve", fontsize=9)
     return _png(fig)
 
 
@@ -151,7 +177,7 @@ def resistance_comparison_figure(series_by_run):
     ax.set_ylabel("longitudinal resistance Q (kN)")
     ax.set_xlim(left=0)
     ax.legend(fontsize=7)
-    ax.set_title("longitudinal resistance: ours vs the paper (Eq. 1)", fontsize=9)
+    ax.set_title("Fig. 9 / Eq. 1: longitudinal resistance, ours against the in-situ curve", fontsize=9)
     return _png(fig)
 
 
@@ -175,7 +201,7 @@ def velocity_comparison_figure(series):
         ax.set_ylabel(f"{layer} v (m/s)", fontsize=8)
         ax.legend(fontsize=7, loc="lower right")
     axes[-1].set_xlabel("time (s)")
-    axes[0].set_title("vertical velocity: ours vs the paper's Table 4 fits", fontsize=9)
+    axes[0].set_title("Fig. 12 / Table 4: vertical velocity (16 cm), ours against the paper's fits", fontsize=9)
     return _png(fig)
 
 
@@ -222,30 +248,37 @@ def speed_comparison_figure(ours):
     return _png(fig)
 
 
-def comparison_figures(tree, ours, extras):
-    """The figures drawn by the report itself: ours beside the paper's curves (list of Figure; notes for missing)."""
+def spectra_comparison_figure(series_by_speed):
+    """Ours beside Fig. 16: each speed run's ballast acceleration spectrum (analysis.track.ballast_acceleration_spectrum)
+    with the paper's spectrum peak marked. ``series_by_speed``: {speed km/h: DataFrame or None}. PNG or None."""
+    from analysis.track import ballast_acceleration_spectrum
+
+    usable = {v: s for v, s in (series_by_speed or {}).items()
+              if s is not None and {"time_s", "ballast_velocity_m_s"} <= set(s.columns) and len(s) > 8}
+    if not usable:
+        return None
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for i, v in enumerate(SPEEDS_KMH):
+        if v in usable:
+            freqs, amps = ballast_acceleration_spectrum(usable[v])
+            band = freqs >= 20.0
+            ax.plot(freqs[band], amps[band], lw=0.6, alpha=0.8, color=f"C{i}", label=f"ours {v} km/h (synthesized load)")
+        ax.plot(paper_value(f"speed.freq_{v}"), paper_value(f"speed.amp_{v}"), "s", color=f"C{i}", mec="k",
+                ms=7, label=f"paper's peak {v} km/h")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_ylim(bottom=1e-3)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("ballast acceleration amplitude (g)")
+    ax.legend(fontsize=6, ncol=2, loc="lower left")
+    ax.set_title("Fig. 16: ballast acceleration spectra, ours against the paper's peaks", fontsize=9)
+    return _png(fig)
+
+
+def _drawn(tree, specs):
+    """Draw ``specs`` (make, caption, source, experiment, runs): the figures and, for those without data, notes."""
     figures, notes = [], []
-    specs = (
-        (lambda: specimen_comparison_figure(extras.get("specimen_series") or {}),
-         "Fig. 4 / Table 1 (§2.1), drawn by the report: our stress-strain curves beside the laboratory curve "
-         "(calibration/specimen/lab_curve.csv, rebuilt from the paper's fit) and the paper's simulated two-stage fit "
-         "σ = 88217ε - 1.21ε² + 5.72ε³ (kPa) to 5.42 MPa, then (ε/εp)^-1.18",
-         "specimen series.csv", "specimen", extras.get("specimen_runs") or []),
-        (lambda: resistance_comparison_figure(extras.get("resistance_series")),
-         "Eq. 1 (§2.2), drawn by the report: our resistance series beside the in-situ fit "
-         "Q = 8.59 - 17.55y + 30.01y^(3/4) (calibration/resistance/insitu_curve.csv) and the paper's simulated fit "
-         "Q = 2.63 - 13.01y + 27.26y^(3/4)", "resistance series.csv", "resistance", extras.get("resistance_runs") or []),
-        (lambda: velocity_comparison_figure(extras.get("thickness_series_16")),
-         "Table 4 / Fig. 12 (§3.1), drawn by the report: our velocity records (16 cm run) beside the paper's fitted "
-         "curves A(-1 - sin(2πft - π/2))", "thickness 16 cm series.csv", "thickness",
-         [extras["thickness_run_16"]] if extras.get("thickness_run_16") else []),
-        (lambda: thickness_comparison_figure(ours),
-         "Figs. 13-14 (§3.2-3.3), drawn by the report: the paper's displacements and stresses (hatched) beside ours",
-         "thickness/summary.json", "thickness", extras.get("thickness_runs") or []),
-        (lambda: speed_comparison_figure(ours),
-         "Fig. 16 (§3.4), drawn by the report: spectrum peak frequency and amplitude against speed, paper and ours "
-         "(our loads are synthesized)", "speed/summary.json", "speed", extras.get("speed_runs") or []),
-    )
     for make, caption, source, experiment, runs in specs:
         png = make()
         if png is None:
@@ -254,3 +287,44 @@ def comparison_figures(tree, ours, extras):
         figures.append(Figure(caption=f"{caption}. {format_provenance(tree, experiment, runs)}.", png=png,
                               source=f"drawn by analysis/report/figures.py from {source}", made_here=True))
     return figures, notes
+
+
+# The figures a reader looks for first, in this order: Fig. 4, Fig. 9 / Eq. 1, Fig. 12 (Table 4), Fig. 16.
+HEADLINE_FIGURES = ("Fig. 4", "Fig. 9", "Fig. 12", "Fig. 16")
+
+
+def headline_figures(tree, ours, extras):
+    """The comparison figures that open the report, in the order of ``HEADLINE_FIGURES`` (list of Figure; notes)."""
+    n_seeds = len([s for s in (extras.get("specimen_series") or {}).values() if s is not None])
+    return _drawn(tree, (
+        (lambda: specimen_comparison_figure(extras.get("specimen_series") or {}),
+         f"Fig. 4 / Table 1 (§2.1), drawn by the report: the mean stress-strain curve of our {n_seeds} seed(s) and "
+         "their min-max band (over the strain all of them reach) beside the laboratory curve "
+         "(calibration/specimen/lab_curve.csv, rebuilt from the paper's fit) and the paper's simulated two-stage fit "
+         "σ = 88217ε - 1.21ε² + 5.72ε³ (kPa) to 5.42 MPa, then (ε/εp)^-1.18",
+         "specimen series.csv", "specimen", extras.get("specimen_runs") or []),
+        (lambda: resistance_comparison_figure(extras.get("resistance_series")),
+         "Fig. 9 / Eq. 1 (§2.2), drawn by the report: our resistance series beside the in-situ fit "
+         "Q = 8.59 - 17.55y + 30.01y^(3/4) (calibration/resistance/insitu_curve.csv) and the paper's simulated fit "
+         "Q = 2.63 - 13.01y + 27.26y^(3/4)", "resistance series.csv", "resistance", extras.get("resistance_runs") or []),
+        (lambda: velocity_comparison_figure(extras.get("thickness_series_16")),
+         "Fig. 12 / Table 4 (§3.1), drawn by the report: our velocity records (16 cm run) beside the paper's fitted "
+         "curves A(-1 - sin(2πft - π/2))", "thickness 16 cm series.csv", "thickness",
+         [extras["thickness_run_16"]] if extras.get("thickness_run_16") else []),
+        (lambda: spectra_comparison_figure(extras.get("speed_series")),
+         "Fig. 16 (§3.4), drawn by the report: our ballast acceleration spectra at 80/120/160 km/h "
+         "(analysis.track.ballast_acceleration_spectrum; SYNTHESIZED loads) with the paper's spectrum peaks",
+         "speed series.csv", "speed", extras.get("speed_runs") or []),
+    ))
+
+
+def comparison_figures(tree, ours, extras):
+    """The other figures drawn by the report: ours beside the paper's numbers (list of Figure; notes for missing)."""
+    return _drawn(tree, (
+        (lambda: thickness_comparison_figure(ours),
+         "Figs. 13-14 (§3.2-3.3), drawn by the report: the paper's displacements and stresses (hatched) beside ours",
+         "thickness/summary.json", "thickness", extras.get("thickness_runs") or []),
+        (lambda: speed_comparison_figure(ours),
+         "Fig. 16 (§3.4), drawn by the report: spectrum peak frequency and amplitude against speed, paper and ours "
+         "(our loads are synthesized)", "speed/summary.json", "speed", extras.get("speed_runs") or []),
+    ))

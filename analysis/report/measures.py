@@ -294,6 +294,8 @@ def _speed(tree):
             kinds[v] = entry.get("load_data_kind")
     extras["speed_load_kinds"] = kinds
     extras["speed_runs"] = [(_keyed(by, v) or {}).get("run") for v in SPEEDS_KMH if (_keyed(by, v) or {}).get("run")]
+    extras["speed_series"] = {v: tree.csv("speed", (_keyed(by, v) or {}).get("run"), "series.csv")
+                              for v in SPEEDS_KMH if (_keyed(by, v) or {}).get("run")}
     return out, extras
 
 
@@ -338,3 +340,87 @@ def reference_lab_curve():
         frame = pd.read_csv(LAB_CURVE_CSV)
         return frame["strain"].to_numpy(float), frame["stress_MPa"].to_numpy(float)
     return paper_specimen_curve("lab")
+
+
+# Where each row's number of ours comes from: the file and key the report reads, and the function that computed
+# it (longest matching row-id prefix wins; see computed_by). "<run>" is the run folder of the row's "our run" cell.
+_AGG = "; mean ± SD over the seeds: analysis.summary.aggregate (make specimen)"
+COMPUTED_BY = {
+    "specimen.peak_": "specimen/summary.json peak_stress_MPa ← analysis.stress_strain.fit_two_stage "
+                      "(yade_scripts/specimen.py)" + _AGG,
+    "specimen.r2_": "specimen/summary.json r2_pre_peak / r2_post_peak ← analysis.stress_strain.compare_with_reference "
+                    "against calibration/specimen/lab_curve.csv (yade_scripts/specimen.py)" + _AGG,
+    "specimen.pre_": "specimen/<run>/summary.json fit ← analysis.stress_strain.fit_two_stage (yade_scripts/specimen.py); "
+                     "mean over runs: analysis.report.measures._specimen",
+    "specimen.post_m": "specimen/<run>/summary.json fit.m ← analysis.stress_strain.fit_two_stage "
+                       "(yade_scripts/specimen.py); mean over runs: analysis.report.measures._specimen",
+    "derived.lab_strain_at_peak": "specimen/summary.json strain_at_peak ← analysis.stress_strain.fit_two_stage" + _AGG,
+    "derived.lab_secant_modulus": "specimen/summary.json secant_modulus_at_half_peak_MPa ← "
+                                  "analysis.stress_strain.secant_modulus_at_half_peak" + _AGG,
+    "setup.n_fine_balls": "specimen/summary.json n_fine ← lib/specimen.py (yade_scripts/specimen.py)" + _AGG,
+    "setup.n_clump_elements": "specimen/<run>/summary.json n_coarse_disks ← lib/specimen.py (yade_scripts/specimen.py)",
+    "setup.fine_ball_diameter": "specimen/<run>/params.json derived.fine_radius_m ← yade_scripts/specimen.py",
+    "resistance.": "resistance/summary.json Q0_kN, B, Z, C, N ← analysis.resistance.fit_resistance "
+                   "(yade_scripts/resistance.py); analysis.summary.aggregate (make resistance)",
+    "resistance.correlation": "resistance/<run>/series.csv against calibration/resistance/insitu_curve.csv ← "
+                              "analysis.report.derived.pearson (analysis.report.measures._resistance)",
+    "derived.meas_fit_peak": "resistance/summary.json peak_resistance_kN ← yade_scripts/resistance.py (largest Q "
+                             "of the series); analysis.summary.aggregate",
+    "derived.meas_fit_peak_y": "resistance/<run>/series.csv ← analysis.report.measures._resistance (y at the largest Q)",
+    "derived.meas_fit_q2mm": "resistance/summary.json resistance_at_2mm_kN ← yade_scripts/resistance.py (the series "
+                             "at 2 mm); analysis.summary.aggregate",
+    "derived.sim_fit_peak": "resistance/summary.json peak_resistance_kN ← yade_scripts/resistance.py (largest Q of "
+                            "the series); analysis.summary.aggregate",
+    "setup.n_ballast": "resistance/summary.json n_ballast ← yade_scripts/resistance.py (the built bed)",
+    "setup.n_asphalt": "resistance/summary.json n_asphalt ← yade_scripts/resistance.py (the built bed)",
+    "setup.n_subgrade": "resistance/summary.json n_subgrade ← yade_scripts/resistance.py (the built bed)",
+    "setup.n_sleepers": "resistance/<run>/summary.json n_sleepers ← yade_scripts/resistance.py",
+    "setup.push_speed": "resistance/<run>/summary.json push_speed_m_s ← yade_scripts/resistance.py (its parameter)",
+    "setup.boundary_damping": "resistance/<run>/params.json bed_calibration.boundary_damping ← yade_scripts/resistance.py",
+    "setup.t3_": "resistance/<run>/params.json bed_calibration ← yade_scripts/resistance.py",
+    "setup.sleeper_spacing": "bed/<run>/bed.json sleeper_spacing_m ← yade_scripts/bed.py (lib/bed.py)",
+    "setup.ballast_thickness": "bed/<run>/bed.json ballast_under_sleeper_m ← yade_scripts/bed.py (lib/bed.py)",
+    "setup.sieve_": "bed/<run>/bed.json ballast_passing_sample_pct ← yade_scripts/bed.py (lib/bed.py)",
+    "disp.": "thickness/summary.json by_thickness_cm peak_displacement_mm ← analysis.track.layer_summary "
+             "(yade_scripts/track.py); analysis.sweeps.thickness_summary",
+    "disp.reduction_": "thickness/summary.json reduction_ratios ← analysis.track.successive_reduction_ratios "
+                       "(analysis.sweeps.thickness_summary)",
+    "stress.": "thickness/summary.json by_thickness_cm peak_stress_MPa ← analysis.track.layer_summary "
+               "(yade_scripts/track.py); analysis.sweeps.thickness_summary",
+    "stress.reduction_": "thickness/summary.json reduction_ratios ← analysis.track.successive_reduction_ratios "
+                         "(analysis.sweeps.thickness_summary)",
+    "table4.": "thickness/summary.json by_thickness_cm.16 velocity_* ← analysis.track.fit_velocity "
+               "(analysis.track.layer_summary, yade_scripts/track.py)",
+    "velocity.peak_": "thickness/summary.json by_thickness_cm.16 peak_velocity_m_s ← analysis.track.layer_summary "
+                      "(yade_scripts/track.py)",
+    "velocity.atten_": "thickness/summary.json attenuation_ratios.16 ← analysis.track.attenuation_ratios "
+                       "(analysis.sweeps.thickness_summary)",
+    "derived.atten_printed": "thickness/summary.json attenuation_ratios.16 ← analysis.track.attenuation_ratios "
+                             "(analysis.sweeps.thickness_summary)",
+    "derived.fitted_peak_": "thickness/summary.json velocity_amplitude_m_s ← analysis.track.fit_velocity; 2|A|: "
+                            "analysis.report.measures._thickness",
+    "derived.sleeper_drift": "thickness/<run>/series.csv and params.json cycles ← analysis.report.measures._thickness",
+    "setup.thickness_": "thickness/<run>/summary.json asphalt_thickness_cm ← yade_scripts/track.py (its parameter)",
+    "setup.eq2_": "thickness/<run>/params.json parameters (f0_kN, frequency_hz, cycles) ← yade_scripts/track.py",
+    "setup.eq2_peak": "thickness/<run>/summary.json peak_load_kN ← yade_scripts/track.py (the load applied)",
+    "setup.contact_force": "thickness/<run>/summary.json peak_load_kN ← yade_scripts/track.py (the load applied)",
+    "speed.": "speed/summary.json by_speed_kmh ← analysis.track.ballast_spectrum_peak of each run's series.csv "
+              "(analysis.sweeps.speed_summary)",
+    "setup.speed_": "speed/summary.json by_speed_kmh ← analysis.sweeps.speed_summary",
+    "trend.": "the rows it names ← analysis.report.derived.trend_holds",
+}
+
+
+def computed_by(key, m=None):
+    """Where our number of row ``key`` comes from and what computed it (str), the run folder filled in from
+    ``m`` (a Measure) where it has one run; with its runs' params.json."""
+    prefix = max((p for p in COMPUTED_BY if key.startswith(p)), key=len, default=None)
+    if prefix is None:
+        return "analysis.report.measures.collect_ours"
+    text = COMPUTED_BY[prefix]
+    if m is not None and len(m.runs) == 1:
+        text = text.replace("<run>", m.runs[0])
+    if m is not None and m.runs and m.experiment and "params.json" not in text:
+        run = m.runs[0] if len(m.runs) == 1 else "{" + ",".join(m.runs) + "}"
+        text += f"; parameters: {m.experiment}/{run}/params.json"
+    return text

@@ -12,6 +12,7 @@ from analysis.paper import value as paper_value
 from analysis.report.derived import (MISSING, NOT_APPLICABLE, NOT_RECORDED, attenuation_percent, derived_values,
                                      difference, finite, fits_agreement, fmt, table4_drift_per_cycle_cm, trend_holds,
                                      y_max_for_correlation)
+from analysis.report.measures import computed_by
 from analysis.report.tree import _dig, format_provenance, read_loop
 
 
@@ -33,7 +34,8 @@ BALLAST_LAYER_MODULUS_MPA = (100.0, 300.0)
 # =============================================================================
 # The tables
 # =============================================================================
-HEADERS = ("id", "quantity", "source", "paper", "ours", "unit", "Δ (ours - paper)", "Δ %", "trend agrees?", "our run")
+HEADERS = ("id", "quantity", "source", "paper", "ours", "unit", "Δ (ours - paper)", "Δ %", "trend agrees?", "our run",
+           "read from ← computed by")
 
 
 def _ours_cell(m):
@@ -64,7 +66,7 @@ def number_row(tree, key, entry, m):
     if m.value is not None and m.note:
         quantity += f" (ours: {m.note})"
     return [key, quantity, entry["source"], entry["printed"], _ours_cell(m), entry["unit"], d_cell, pct_cell,
-            "", _run_cell(tree, m)]
+            "", _run_cell(tree, m), NOT_RECORDED if m.status == NOT_RECORDED else computed_by(key, m)]
 
 
 def _sequence_text(values, unit, holds, direction):
@@ -107,7 +109,8 @@ def trend_row(tree, key, trend, ours):
     quantity = trend["quantity"] + (f" [{trend['note']}]" if trend.get("note") else "")
     if paper_holds is False:
         quantity += " [the paper's own numbers do not show it]"
-    return [key, quantity, trend["source"], paper_cell, ours_cell, unit, NOT_APPLICABLE, NOT_APPLICABLE, agrees, run]
+    return [key, quantity, trend["source"], paper_cell, ours_cell, unit, NOT_APPLICABLE, NOT_APPLICABLE, agrees, run,
+            computed_by(key)]
 
 
 def comparison_tables(tree, ours):

@@ -11,11 +11,14 @@ import time
 from analysis.io import AnalysisInputError, atomic_write
 from analysis.paper import PAPER
 from analysis.report.derived import MISSING, NOT_RECORDED
-from analysis.report.figures import comparison_figures, run_figures
-from analysis.report.measures import collect_ours
+from analysis.report.figures import comparison_figures, headline_figures, run_figures
+from analysis.report.measures import REPO_ROOT, collect_ours
 from analysis.report.prose import (HEADERS, READINGS, comparison_tables, doubtful_paragraphs, experiments_overview,
                                    loop_rate_sentence, loop_table, rate_paragraph, speed_ensemble_paragraph)
+from analysis.report.status import NOT, PARTLY, REPRODUCED, STATUS_HEADERS, STATUS_RULE, status_rows
 from analysis.report.tree import ResultsTree
+
+STATUSES = (REPRODUCED, PARTLY, NOT)
 
 
 def build_document(results_dir, with_figures=True):
@@ -32,7 +35,7 @@ def build_document(results_dir, with_figures=True):
     -------
     blocks : list of tuple
         ("h1"|"h2"|"h3"|"p"|"warn", text), ("ul", items), ("table", headers, rows),
-        ("figure", Figure).
+        ("figure", Figure) or ("figure", Figure, "headline") (HTML: two a row).
     info : dict
         rows (id -> {paper, ours, unit, ...}), missing (ids), figures (count), warnings.
     """
@@ -42,6 +45,11 @@ def build_document(results_dir, with_figures=True):
     tree = ResultsTree(results_dir)
     ours, extras = collect_ours(tree)
     blocks = [("h1", "Asphalt graded gravel under a ballasted track: the paper's numbers and ours")]
+    status, statuses = status_rows(tree, ours)
+    blocks.append(("h2", "Status: does our study reproduce the paper?"))
+    blocks.append(("table", STATUS_HEADERS, status))
+    blocks.append(("p", STATUS_RULE + " README.md's status table is written by hand; this one is computed from the "
+                        "results below."))
     kinds = extras.get("speed_load_kinds") or {}
     kind_text = (", ".join(f"{v} km/h: {k or MISSING}" for v, k in kinds.items()) if kinds else
                  f"the speed results are {MISSING}")
@@ -49,13 +57,24 @@ def build_document(results_dir, with_figures=True):
                            "SYNTHESIZED stand-ins made by loads.synth, not measured data: the paper's \"vertical load "
                            f"data.txt\" is not published. load_data_kind recorded by our runs: {kind_text}."))
     blocks.append(("p", f"Generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by analysis/report/ from "
-                        f"{os.path.abspath(results_dir)}. The laboratory stress-strain curve and the in-situ resistance "
+                        f"the results folder {shown_path(results_dir)}; every run folder named below (e.g. "
+                        f"specimen/seed1) is relative to it and holds the run's params.json, summary.json and "
+                        f"series.csv. Each row's last column names the file and key its number of ours is read from "
+                        f"and the function that computed it. The laboratory stress-strain curve and the in-situ resistance "
                         f"curve we compare with are rebuilt from the paper's published fits (the raw data are not "
                         f"public); the Table 4 curves are the paper's fits. \"paper\" columns hold the paper's "
                         f"published numbers (PAPER in analysis/paper.py, each with its section); \"ours\" is converted "
                         f"to the paper's unit, as the mean ± sample SD (n runs) where several seeds were run. A result "
                         f"absent from the results tree is shown as \"{MISSING}\", never filled in; \"{NOT_RECORDED}\" "
                         f"marks a set-up number our runs do not store."))
+    n_figures = 0
+    if with_figures:
+        blocks.append(("h2", "Headline figures: ours against the paper"))
+        made, notes = headline_figures(tree, ours, extras)
+        blocks += [("figure", fig, "headline") for fig in made]
+        n_figures += len(made)
+        if notes:
+            blocks.append(("ul", notes))
     blocks.append(("h2", "1. Results present"))
     blocks.append(("table", ("experiment", "file", "status", "runs (resolution · seed · YADE · wall time)"),
                    experiments_overview(tree, extras)))
@@ -95,7 +114,6 @@ def build_document(results_dir, with_figures=True):
         blocks.append(("p", text))
 
     blocks.append(("h2", "5. Figures"))
-    n_figures = 0
     if with_figures:
         figs = run_figures(tree, extras)
         made, notes = comparison_figures(tree, ours, extras)
@@ -103,7 +121,7 @@ def build_document(results_dir, with_figures=True):
             blocks.append(("p", f"Figures of the runs: {MISSING}."))
         for fig in figs + made:
             blocks.append(("figure", fig))
-        n_figures = len(figs) + len(made)
+        n_figures += len(figs) + len(made)
         if notes:
             blocks.append(("ul", notes))
     blocks.append(("h2", "6. How the paper was read"))
@@ -113,7 +131,18 @@ def build_document(results_dir, with_figures=True):
         blocks.append(("ul", list(tree.warnings)))
     missing = [k for k, m in ours.items()
                if m.value is None and m.status == MISSING and (k in PAPER or k.startswith("derived."))]
-    return blocks, {"rows": info_rows, "missing": sorted(missing), "figures": n_figures, "warnings": tree.warnings}
+    return blocks, {"rows": info_rows, "missing": sorted(missing), "figures": n_figures, "warnings": tree.warnings,
+                    "status": statuses}
+
+
+def shown_path(path):
+    """``path`` as the report shows it: relative to the repository where it lies inside it, else by its name
+    (the report prints no absolute path)."""
+    full = os.path.abspath(path)
+    rel = os.path.relpath(full, REPO_ROOT)
+    if rel != os.pardir and not rel.startswith(os.pardir + os.sep):
+        return rel
+    return f"{os.path.basename(full.rstrip(os.sep))}/ (given as --results, outside the repository)"
 
 
 def _md_cell(text):
@@ -158,6 +187,9 @@ th{background:#eee} td.missing{color:#a00;font-style:italic}
 p.warn{background:#fff3cd;border:1px solid #e0b000;padding:0.6em;font-weight:bold}
 figure{margin:1em 0;border-top:1px solid #ddd;padding-top:0.5em} figure img{max-width:100%}
 figcaption{font-size:13px;color:#333}
+figure.headline{display:inline-block;width:48%;vertical-align:top;margin:0.5em 1% 0.5em 0}
+td.status-reproduced{background:#d4edda;font-weight:bold} td.status-partly{background:#fff3cd;font-weight:bold}
+td.status-not{background:#f8d7da;font-weight:bold}
 """
 
 
@@ -185,6 +217,7 @@ def render_html(blocks):
                 rid = f" id=\"row-{esc(str(row[0]))}\"" if headers and headers[0] == "id" else ""
                 cells = "".join(
                     f"<td class=\"missing\">{esc(str(c))}</td>" if str(c) in (MISSING, NOT_RECORDED)
+                    else f"<td class=\"status-{esc(str(c))}\">{esc(str(c))}</td>" if str(c) in STATUSES
                     else f"<td>{esc(str(c))}</td>" for c in row)
                 parts.append(f"<tr{rid}>{cells}</tr>")
             parts.append("</tbody></table>")
@@ -193,7 +226,8 @@ def render_html(blocks):
             n += 1
             fig = block[1]
             data = base64.b64encode(fig.png).decode("ascii")
-            out.append(f"<figure><img alt=\"Figure {n}\" src=\"data:image/png;base64,{data}\">"
+            css = " class=\"headline\"" if block[2:] == ("headline",) else ""
+            out.append(f"<figure{css}><img alt=\"Figure {n}\" src=\"data:image/png;base64,{data}\">"
                        f"<figcaption><b>Figure {n}.</b> {esc(fig.caption)} <i>(source: {esc(fig.source)})</i>"
                        f"</figcaption></figure>")
     out.append("</body></html>")
@@ -224,7 +258,7 @@ def build_report(results_dir, out_dir):
     write_text(summary, render_markdown(blocks))
     write_text(index, render_html(blocks))
     return {"index_html": index, "summary_md": summary, "rows": len(info["rows"]), "missing": info["missing"],
-            "figures": info["figures"], "warnings": info["warnings"]}
+            "figures": info["figures"], "warnings": info["warnings"], "status": info["status"]}
 
 
 # =============================================================================
