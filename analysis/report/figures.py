@@ -7,6 +7,7 @@ from io import BytesIO
 
 import numpy as np
 
+from analysis import layout
 from analysis.paper import LAYERS, SPEEDS_KMH, THICKNESSES_CM, eq1_label
 from analysis.paper import eq1_fit as paper_resistance_fit
 from analysis.paper import value as paper_value
@@ -69,7 +70,7 @@ def run_figures(tree, extras=None):
         specs.append((path, f"Figs. 5-9 and Eq. 1 (§2.2): longitudinal resistance against sleeper displacement, run "
                             f"{run}, with the in-situ curve rebuilt from the paper's fit", "resistance", run))
     if tree.exists("thickness", "thickness.png"):
-        runs = extras.get("thickness_runs") or _runs_with(tree, "thickness", "summary.json")
+        runs = extras.get("thickness_runs") or _runs_with(tree, "thickness", layout.SUMMARY_FILE)
         specs.append((tree.path("thickness", "thickness.png"),
                       "Figs. 12-14 (§3.1-3.3): velocity, displacement and stress by layer for 8/16/24 cm of asphalt",
                       "thickness", runs))
@@ -78,7 +79,7 @@ def run_figures(tree, extras=None):
         specs.append((path, f"Figs. 12-14 (§3.1-3.3): load, velocity, displacement and stress of each layer, "
                             f"thickness run {run}", "thickness", run))
     if tree.exists("speed", "speed_spectra.png"):
-        runs = extras.get("speed_runs") or _runs_with(tree, "speed", "summary.json")
+        runs = extras.get("speed_runs") or _runs_with(tree, "speed", layout.SUMMARY_FILE)
         specs.append((tree.path("speed", "speed_spectra.png"),
                       "Fig. 16 (§3.4): ballast acceleration spectra at 80/120/160 km/h (SYNTHESIZED loads)",
                       "speed", runs))
@@ -86,12 +87,12 @@ def run_figures(tree, extras=None):
         specs.append((tree.path("resistance", "rate_seeds.png"),
                       "§2.2 push rate over packings: each packing's resistance at the default rate and at the paper's "
                       "1 mm/s, and the level differences against the ±2 % asked", "resistance",
-                      _runs_with(tree, "resistance", "summary.json")))
+                      _runs_with(tree, "resistance", layout.SUMMARY_FILE)))
     if tree.exists("speed_seeds", "speed_seeds.png"):
         specs.append((tree.path("speed_seeds", "speed_seeds.png"),
                       "Fig. 16 (§3.4) over packings: each run's spectrum peak, centroid and peak acceleration against "
                       "speed, mean ± SD per speed (SYNTHESIZED loads; with make speed's seed-1 runs)",
-                      "speed_seeds", _runs_with(tree, "speed_seeds", "summary.json")))
+                      "speed_seeds", _runs_with(tree, "speed_seeds", layout.SUMMARY_FILE)))
     for run in _runs_with(tree, "speed", "track.png"):
         path = tree.path("speed", run, "track.png")
         specs.append((path, f"Figs. 15-16 (§3.4): response to the synthesized train load, speed run {run}",

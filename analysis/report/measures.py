@@ -6,6 +6,7 @@ import os
 import numpy as np
 import pandas as pd
 
+from analysis import layout
 from analysis.paper import LAYERS, PAPER, SPEEDS_KMH, THICKNESSES_CM
 from analysis.paper import eq1_fit as paper_resistance_fit
 from analysis.report.derived import MISSING, NOT_RECORDED, derived_values, eq1, finite, paper_specimen_curve, pearson
@@ -36,16 +37,16 @@ def _specimen(tree):
     from analysis.summary import aggregate
 
     out, extras = {}, {}
-    agg = tree.json("specimen", "summary.json")
+    agg = tree.json("specimen", layout.SUMMARY_FILE)
     note = ""
     if agg is not None:
         runs = [str(r) for r in (agg.get("runs") or [])]
     else:
-        runs = [r for r in _runs_with(tree, "specimen", "summary.json") if r.startswith("seed")]
+        runs = [r for r in _runs_with(tree, "specimen", layout.SUMMARY_FILE) if r.startswith("seed")]
         if runs:
             keys = ("peak_stress_MPa", "strain_at_peak", "r2_pre_peak", "r2_post_peak",
                     "secant_modulus_at_half_peak_MPa", "n_fine", "n_coarse", "n_coarse_disks", "wall_time_s")
-            summaries = [tree.json("specimen", r, "summary.json") for r in runs]
+            summaries = [tree.json("specimen", r, layout.SUMMARY_FILE) for r in runs]
             runs = [r for r, s in zip(runs, summaries) if isinstance(s, dict)]
             summaries = [s for s in summaries if isinstance(s, dict)]
             keys = [k for k in keys if all(k in s for s in summaries)]
@@ -60,13 +61,13 @@ def _specimen(tree):
 
     out["specimen.peak_lab"] = aggm("peak_stress_MPa")
     out["specimen.peak_sim"] = aggm("peak_stress_MPa")
-    scatter = tree.json("specimen", "scatter.json")
+    scatter = tree.json("specimen", layout.SCATTER_FILE)
     out["specimen.r2_pre"] = aggm("r2_pre_peak", row_note=_scatter_note(scatter, "pre_peak"))
     out["specimen.r2_post"] = aggm("r2_post_peak", row_note=_scatter_note(scatter, "post_peak"))
     out["derived.lab_strain_at_peak"] = aggm("strain_at_peak")
     out["derived.lab_secant_modulus"] = aggm("secant_modulus_at_half_peak_MPa")
     out["setup.n_fine_balls"] = aggm("n_fine")
-    fits = {r: _dig(tree.json("specimen", r, "summary.json"), "fit") for r in runs}
+    fits = {r: _dig(tree.json("specimen", r, layout.SUMMARY_FILE), "fit") for r in runs}
     for key, scale, ids in (("A_MPa", 1000.0, ("pre_A_lab", "pre_A_sim")), ("B_MPa", 1000.0, ("pre_B_lab", "pre_B_sim")),
                             ("C_MPa", 1000.0, ("pre_C_lab", "pre_C_sim")), ("m", 1.0, ("post_m_lab", "post_m_sim"))):
         vals = [finite(f.get(key)) if isinstance(f, dict) else None for f in fits.values()]
@@ -75,24 +76,24 @@ def _specimen(tree):
         for i in ids:
             out[f"specimen.{i}"] = _measure(mean, "specimen", used, sd, n, "mean of the runs' own two-stage fits",
                                             scale)
-    disks = [finite((tree.json("specimen", r, "summary.json") or {}).get("n_coarse_disks")) for r in runs]
+    disks = [finite((tree.json("specimen", r, layout.SUMMARY_FILE) or {}).get("n_coarse_disks")) for r in runs]
     mean, sd, n = _mean_over_runs(disks)
     out["setup.n_clump_elements"] = _measure(mean, "specimen", [r for r, v in zip(runs, disks) if v is not None], sd, n,
                                              "disks of our in-plane stones")
-    radii = [finite(_dig(tree.json("specimen", r, "params.json"), "derived", "fine_radius_m")) for r in runs]
+    radii = [finite(_dig(tree.json("specimen", r, layout.PARAMS_FILE), "derived", "fine_radius_m")) for r in runs]
     mean, sd, n = _mean_over_runs(radii)
     out["setup.fine_ball_diameter"] = _measure(mean, "specimen", [r for r, v in zip(runs, radii) if v is not None],
                                                sd, n, "mean diameter of the mortar spheres", scale=2000.0)
     for key in ("setup.specimen_diameter", "setup.specimen_height", "setup.test_temperature"):
         out[key] = Measure(status=NOT_RECORDED, note="set in lib/specimen.py, not written to results")
     extras["specimen_runs"] = runs
-    extras["specimen_series"] = {r: tree.csv("specimen", r, "series.csv") for r in runs}
+    extras["specimen_series"] = {r: tree.csv("specimen", r, layout.SERIES_FILE) for r in runs}
     return out, extras
 
 
 def _resistance(tree):
     out, extras = {}, {}
-    agg = tree.json("resistance", "summary.json")
+    agg = tree.json("resistance", layout.SUMMARY_FILE)
     runs = [str(r) for r in (agg.get("runs") or [])] if agg else []
 
     def aggm(key, scale=1.0):
@@ -119,7 +120,7 @@ def _resistance(tree):
     reference = reference_insitu_curve()
     rs, peaks_y, overlaps, used = [], [], [], []
     for run in runs:
-        series = tree.csv("resistance", run, "series.csv")
+        series = tree.csv("resistance", run, layout.SERIES_FILE)
         if series is None or not {"displacement_mm", "resistance_kN"} <= set(series.columns):
             continue
         y = series["displacement_mm"].to_numpy(float)
@@ -145,8 +146,8 @@ def _resistance(tree):
     extras["resistance_overlap"] = next((o for o in overlaps if o), None)
     # Set-up numbers recorded by the resistance run.
     first = runs[0] if runs else None
-    s1 = tree.json("resistance", first, "summary.json") if first else None
-    p1 = tree.json("resistance", first, "params.json") if first else None
+    s1 = tree.json("resistance", first, layout.SUMMARY_FILE) if first else None
+    p1 = tree.json("resistance", first, layout.PARAMS_FILE) if first else None
     out["setup.n_sleepers"] = _measure(_dig(s1, "n_sleepers"), "resistance", [first] if first else [])
     out["setup.push_speed"] = _measure(_dig(s1, "push_speed_m_s"), "resistance", [first] if first else [], scale=1000.0)
     out["setup.boundary_damping"] = _measure(_dig(p1, "bed_calibration", "boundary_damping"), "resistance",
@@ -165,14 +166,14 @@ def _resistance(tree):
 def _bed(tree):
     out, extras = {}, {}
     # the 16 cm bed (the paper's Figure 9 and its resistance test) first, where there are several
-    runs = sorted(_runs_with(tree, "bed", "bed.json"), key=lambda run: "t16cm" not in run)
+    runs = sorted(_runs_with(tree, "bed", layout.BED_FILE), key=lambda run: layout.thickness_run(0.16) not in run)
     chosen = None
     for run in runs:
-        if (tree.json("bed", run, "bed.json") or {}).get("resolution") == "default":
+        if (tree.json("bed", run, layout.BED_FILE) or {}).get("resolution") == "default":
             chosen = run
             break
     chosen = chosen or (runs[0] if runs else None)
-    bed = tree.json("bed", chosen, "bed.json") if chosen else None
+    bed = tree.json("bed", chosen, layout.BED_FILE) if chosen else None
     rr = [chosen] if chosen else []
     out["setup.sleeper_spacing"] = _measure(_dig(bed, "sleeper_spacing_m"), "bed", rr)
     out["setup.ballast_thickness"] = _measure(_dig(bed, "ballast_under_sleeper_m"), "bed", rr)
@@ -194,7 +195,7 @@ def _bed(tree):
 
 def _thickness(tree):
     out, extras = {}, {}
-    th = tree.json("thickness", "summary.json")
+    th = tree.json("thickness", layout.SUMMARY_FILE)
     by = _dig(th, "by_thickness_cm") or {}
     run_of = {cm: (_keyed(by, cm) or {}).get("run") for cm in THICKNESSES_CM}
 
@@ -233,11 +234,11 @@ def _thickness(tree):
     # Thickness, load and series of the 16 cm run.
     for cm in THICKNESSES_CM:
         out[f"setup.thickness_{cm}"] = _measure(
-            _dig(tree.json("thickness", run_of[cm], "summary.json") if run_of[cm] else None, "asphalt_thickness_cm"),
+            _dig(tree.json("thickness", run_of[cm], layout.SUMMARY_FILE) if run_of[cm] else None, "asphalt_thickness_cm"),
             "thickness", [run_of[cm]] if run_of[cm] else [])
     r16 = run_of[v]
-    p16 = tree.json("thickness", r16, "params.json") if r16 else None
-    s16 = tree.json("thickness", r16, "summary.json") if r16 else None
+    p16 = tree.json("thickness", r16, layout.PARAMS_FILE) if r16 else None
+    s16 = tree.json("thickness", r16, layout.SUMMARY_FILE) if r16 else None
     rr = [r16] if r16 else []
     out["setup.eq2_F0"] = _measure(_dig(p16, "parameters", "f0_kN"), "thickness", rr)
     out["setup.eq2_f"] = _measure(_dig(p16, "parameters", "frequency_hz"), "thickness", rr)
@@ -248,7 +249,7 @@ def _thickness(tree):
     out["setup.contact_force"] = out["setup.eq2_peak"]
     for key in ("setup.contact_stress", "setup.contact_width"):
         out[key] = Measure(status=NOT_RECORDED, note="the load is applied as a force (load_length_m = 1)")
-    series = tree.csv("thickness", r16, "series.csv") if r16 else None
+    series = tree.csv("thickness", r16, layout.SERIES_FILE) if r16 else None
     extras["thickness_run_16"] = r16
     extras["thickness_series_16"] = series
     extras["thickness_cycles_16"] = finite(_dig(p16, "parameters", "cycles"))
@@ -275,7 +276,7 @@ def _thickness(tree):
 
 def _speed(tree):
     out, extras = {}, {}
-    sp = tree.json("speed", "summary.json")
+    sp = tree.json("speed", layout.SUMMARY_FILE)
     by = _dig(sp, "by_speed_kmh") or {}
     kinds = {}
     for v in SPEEDS_KMH:
@@ -294,7 +295,7 @@ def _speed(tree):
             kinds[v] = entry.get("load_data_kind")
     extras["speed_load_kinds"] = kinds
     extras["speed_runs"] = [(_keyed(by, v) or {}).get("run") for v in SPEEDS_KMH if (_keyed(by, v) or {}).get("run")]
-    extras["speed_series"] = {v: tree.csv("speed", (_keyed(by, v) or {}).get("run"), "series.csv")
+    extras["speed_series"] = {v: tree.csv("speed", (_keyed(by, v) or {}).get("run"), layout.SERIES_FILE)
                               for v in SPEEDS_KMH if (_keyed(by, v) or {}).get("run")}
     return out, extras
 
@@ -420,7 +421,7 @@ def computed_by(key, m=None):
     text = COMPUTED_BY[prefix]
     if m is not None and len(m.runs) == 1:
         text = text.replace("<run>", m.runs[0])
-    if m is not None and m.runs and m.experiment and "params.json" not in text:
+    if m is not None and m.runs and m.experiment and layout.PARAMS_FILE not in text:
         run = m.runs[0] if len(m.runs) == 1 else "{" + ",".join(m.runs) + "}"
         text += f"; parameters: {m.experiment}/{run}/params.json"
     return text

@@ -7,6 +7,7 @@ import os
 
 import numpy as np
 
+from analysis import layout
 from analysis.paper import LAYERS, PAPER, THICKNESSES_CM, TRENDS
 from analysis.paper import value as paper_value
 from analysis.report.derived import (MISSING, NOT_APPLICABLE, NOT_RECORDED, attenuation_percent, derived_values,
@@ -14,6 +15,9 @@ from analysis.report.derived import (MISSING, NOT_APPLICABLE, NOT_RECORDED, atte
                                      y_max_for_correlation)
 from analysis.report.measures import computed_by
 from analysis.report.tree import _dig, format_provenance, read_loop
+
+# The study's 1 mm/s push (yade_scripts/resistance.table's run).
+STUDY_RESISTANCE_RUN = layout.runs("resistance")[0]
 
 
 GROUPS = (
@@ -175,8 +179,8 @@ def loop_rate_sentence(tree):
     baseline = _dig(record, "baseline")
     if not isinstance(baseline, str):
         return None
-    loop_speed = finite(_dig(tree.json(*os.path.dirname(baseline).split("/"), "summary.json"), "push_speed_m_s"))
-    study_speed = finite(_dig(tree.json("resistance", "seed1", "summary.json"), "push_speed_m_s"))
+    loop_speed = finite(_dig(tree.json(*os.path.dirname(baseline).split("/"), layout.SUMMARY_FILE), "push_speed_m_s"))
+    study_speed = finite(_dig(tree.json("resistance", STUDY_RESISTANCE_RUN, layout.SUMMARY_FILE), "push_speed_m_s"))
     if loop_speed is None or study_speed is None or loop_speed == study_speed:
         return None
     return (f"The resistance loop's baseline ({os.path.dirname(baseline)}) and candidates push at "
@@ -195,7 +199,7 @@ def _v(m, digits=3, scale=1.0):
 def speed_ensemble_paragraph(tree):
     """The speed study over several packings, if run (str): per speed the spectrum figures' spread, and
     whether each rises with speed beyond it, beside the paper's claim that peak frequency and amplitude rise."""
-    ens = tree.json("speed_seeds", "summary.json")
+    ens = tree.json("speed_seeds", layout.SUMMARY_FILE)
     by = _dig(ens, "by_speed_kmh") or {}
     trend = _dig(ens, "trend_with_speed") or {}
     keys = ("peak_frequency_hz", "peak_acceleration_g", "centroid_frequency_hz")
@@ -253,7 +257,7 @@ def rate_paragraph(tree):
 
 def _study_rate_sentence(tree):
     """At what rate the study's resistance run pushed, read from its summary.json, against the paper's (str)."""
-    speed = finite(_dig(tree.json("resistance", "seed1", "summary.json"), "push_speed_m_s"))
+    speed = finite(_dig(tree.json("resistance", STUDY_RESISTANCE_RUN, layout.SUMMARY_FILE), "push_speed_m_s"))
     if speed is None:
         return f"The study's push rate: {MISSING} (results/resistance/seed1/summary.json: push_speed_m_s)."
     where = "results/resistance/seed1/summary.json: push_speed_m_s"

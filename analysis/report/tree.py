@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from analysis import layout
 from analysis.report.derived import MISSING, NOT_APPLICABLE, finite
 
 
@@ -102,9 +103,9 @@ class ResultsTree:
 
     def run_info(self, experiment, run):
         """Resolution, seed, YADE version and wall time (s) of one run folder (None where missing)."""
-        summary = self.json(experiment, run, "bed.json" if experiment == "bed" else "summary.json")
+        summary = self.json(experiment, run, layout.BED_FILE if experiment == "bed" else layout.SUMMARY_FILE)
         summary = summary if isinstance(summary, dict) else {}
-        params = self.json(experiment, run, "params.json")
+        params = self.json(experiment, run, layout.PARAMS_FILE)
         params = params if isinstance(params, dict) else {}
         return {"run": run, "present": self.exists(experiment, run),
                 "resolution": summary.get("resolution") or _dig(params, "parameters", "resolution"),
@@ -168,7 +169,7 @@ def read_loop(tree):
         mechanism, switch, rmse_before, rmse_after, r2_before, r2_after, n_points, y_column.
     """
     # summary.json repeats the per-experiment records
-    files = sorted(f for f in glob.glob(tree.path("loop", "*.json")) if os.path.basename(f) != "summary.json")
+    files = sorted(f for f in glob.glob(tree.path("loop", "*.json")) if os.path.basename(f) != layout.SUMMARY_FILE)
     if not files:
         return None
     rows = []
