@@ -43,7 +43,7 @@ FAKE_PY = textwrap.dedent("""\
     if step not in ("report", "resistance-rate"):
         slots.hold(step)
         record["held"] = time.time()
-        time.sleep(1.0)
+        time.sleep(2.0)  # longer than make's start of a step (its recipe asks analysis.layout for run names)
     record["end"] = time.time()
     with open(log, "a") as stream:
         stream.write(json.dumps(record) + "\\n")
