@@ -219,13 +219,11 @@ def confinement_summary(summaries):
 
 
 def register_cli(subparsers):
-    cmd = subparsers.add_parser("summarize-biaxial",
-                                help="results/biaxial/summary.json: the angles of the biaxial runs by confinement")
-    cmd.add_argument("folder", help="results/biaxial")
-    cmd.add_argument("--runs", nargs="+", required=True)
-    cmd.add_argument("--out", required=True)
-    cmd.add_argument("--json", action="store_true")
-    cmd.set_defaults(func=_cli_summary)
+    from analysis.cli import add_runs_command
+
+    add_runs_command(subparsers, "summarize-biaxial",
+                     "results/biaxial/summary.json: the angles of the biaxial runs by confinement", _cli_summary,
+                     folder_help="results/biaxial")
     cmd = subparsers.add_parser("biaxial-angles",
                                 help="peak, 10 %% and dilatancy angles of one biaxial series.csv")
     cmd.add_argument("series", help="results/biaxial/<run>/series.csv")

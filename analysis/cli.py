@@ -10,7 +10,7 @@ import json
 import math
 import sys
 
-from analysis.io import AnalysisInputError
+from analysis.io import AnalysisInputError, read_columns
 
 # Modules that contribute subcommands, in the order --help lists them.
 COMMAND_MODULES = (
@@ -52,6 +52,36 @@ def print_result(result, as_json, stream=None):
         elif isinstance(value, (dict, list)):
             value = json.dumps(value, default=float)
         stream.write(f"{key:>24}: {value}\n")
+
+
+def add_runs_command(subparsers, name, help, func, folder_help=None, runs_help=None):
+    """A subcommand summarising run folders: ``[folder] --runs R... --out FILE [--json]`` (``folder`` only
+    when ``folder_help`` is given: the runs are then names inside it, else paths); returns the parser."""
+    cmd = subparsers.add_parser(name, help=help)
+    if folder_help:
+        cmd.add_argument("folder", help=folder_help)
+    cmd.add_argument("--runs", nargs="+", required=True, help=runs_help)
+    cmd.add_argument("--out", required=True)
+    cmd.add_argument("--json", action="store_true")
+    cmd.set_defaults(func=func)
+    return cmd
+
+
+def fit_file(path, columns, fit, compare, reference=None, min_rows=1):
+    """``fit(x, y)`` of the two ``columns`` of the CSV ``path``, updated with ``compare(x_ref, y_ref, x, y)``
+    against the CSV ``reference`` when given; an input error names the file(s)."""
+    x, y = read_columns(path, columns, min_rows=min_rows)
+    try:
+        result = fit(x, y)
+    except AnalysisInputError as exc:
+        raise AnalysisInputError(f"{path}: {exc}") from None
+    if reference:
+        ref = read_columns(reference, columns, min_rows=min_rows)
+        try:
+            result.update(compare(ref[0], ref[1], x, y))
+        except AnalysisInputError as exc:
+            raise AnalysisInputError(f"{path} against {reference}: {exc}") from None
+    return result
 
 
 def build_parser():

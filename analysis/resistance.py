@@ -502,18 +502,10 @@ def _rate_seeds_cli(args):
 
 
 def _cli(args):
-    from analysis.cli import print_result
+    from analysis.cli import fit_file, print_result
 
-    y, q = read_columns(args.file, [args.y_column, args.q_column], min_rows=1)
-    try:
-        result = fit_resistance(y, q, n=args.n, free_n=args.free_n, free_z=args.free_z)
-    except AnalysisInputError as exc:
-        raise AnalysisInputError(f"{args.file}: {exc}") from None
-    if args.reference:
-        ref = read_columns(args.reference, [args.y_column, args.q_column], min_rows=1)
-        try:
-            result.update(compare_with_reference(ref[0], ref[1], y, q))
-        except AnalysisInputError as exc:
-            raise AnalysisInputError(f"{args.reference} / {args.file}: {exc}") from None
+    result = fit_file(args.file, [args.y_column, args.q_column],
+                      lambda y, q: fit_resistance(y, q, n=args.n, free_n=args.free_n, free_z=args.free_z),
+                      compare_with_reference, args.reference, min_rows=1)
     print_result(result, args.json)
     return 0

@@ -276,18 +276,9 @@ def _cli_scatter(args):
 
 
 def _cli(args):
-    from analysis.cli import print_result
+    from analysis.cli import fit_file, print_result
 
-    strain, stress = read_columns(args.file, [args.strain_column, args.stress_column], min_rows=2)
-    try:
-        result = fit_two_stage(strain, stress)
-    except AnalysisInputError as exc:
-        raise AnalysisInputError(f"{args.file}: {exc}") from None
-    if args.reference:
-        ref = read_columns(args.reference, [args.strain_column, args.stress_column], min_rows=2)
-        try:
-            result.update(compare_with_reference(ref[0], ref[1], strain, stress))
-        except AnalysisInputError as exc:
-            raise AnalysisInputError(f"{args.file} against {args.reference}: {exc}") from None
+    result = fit_file(args.file, [args.strain_column, args.stress_column], fit_two_stage, compare_with_reference,
+                      args.reference, min_rows=2)
     print_result(result, args.json)
     return 0

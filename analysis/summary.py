@@ -42,13 +42,11 @@ def read_run_summaries(folder, runs):
 
 
 def register_cli(subparsers):
-    cmd = subparsers.add_parser("aggregate", help="mean and spread of run summaries (seeds) -> one summary.json")
-    cmd.add_argument("folder", help="results/<experiment>")
-    cmd.add_argument("--runs", nargs="+", required=True, help="run folder names")
+    from analysis.cli import add_runs_command
+
+    cmd = add_runs_command(subparsers, "aggregate", "mean and spread of run summaries (seeds) -> one summary.json", _cli,
+                           folder_help="results/<experiment>", runs_help="run folder names")
     cmd.add_argument("--keys", nargs="+", required=True, help="summary keys to aggregate")
-    cmd.add_argument("--out", required=True)
-    cmd.add_argument("--json", action="store_true")
-    cmd.set_defaults(func=_cli)
 
 
 def _cli(args):

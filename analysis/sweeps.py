@@ -144,24 +144,15 @@ def speed_ensemble(runs, trend_p=0.05):
 
 
 def register_cli(subparsers):
-    cmd = subparsers.add_parser("summarize-thickness", help="results/thickness/summary.json and figures from its runs")
-    cmd.add_argument("folder", help="results/thickness")
-    cmd.add_argument("--runs", nargs="+", required=True)
-    cmd.add_argument("--out", required=True)
-    cmd.add_argument("--json", action="store_true")
-    cmd.set_defaults(func=_cli_thickness)
-    cmd = subparsers.add_parser("summarize-speed", help="results/speed/summary.json and the spectra figure from its runs")
-    cmd.add_argument("folder", help="results/speed")
-    cmd.add_argument("--runs", nargs="+", required=True)
-    cmd.add_argument("--out", required=True)
-    cmd.add_argument("--json", action="store_true")
-    cmd.set_defaults(func=_cli_speed)
-    cmd = subparsers.add_parser("summarize-speed-seeds",
-                                help="results/speed_seeds/summary.json: the speed spectra over several packings per speed")
-    cmd.add_argument("--runs", nargs="+", required=True, help="run folders (results/speed/v80kmh, ...), any speed and seed")
-    cmd.add_argument("--out", required=True)
-    cmd.add_argument("--json", action="store_true")
-    cmd.set_defaults(func=_cli_speed_seeds)
+    from analysis.cli import add_runs_command
+
+    add_runs_command(subparsers, "summarize-thickness", "results/thickness/summary.json and figures from its runs",
+                     _cli_thickness, folder_help="results/thickness")
+    add_runs_command(subparsers, "summarize-speed", "results/speed/summary.json and the spectra figure from its runs",
+                     _cli_speed, folder_help="results/speed")
+    add_runs_command(subparsers, "summarize-speed-seeds",
+                     "results/speed_seeds/summary.json: the speed spectra over several packings per speed",
+                     _cli_speed_seeds, runs_help="run folders (results/speed/v80kmh, ...), any speed and seed")
 
 
 def _cli_thickness(args):
