@@ -34,13 +34,12 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
+from analysis.io import write_json
+from calibration import loop
+from calibration.track import table4
+from lib import bed_ranges, knobs, observations, sweep
 
-from analysis.io import write_json  # noqa: E402
-from calibration import loop  # noqa: E402
-from calibration.track import table4  # noqa: E402
-from lib import bed_ranges, knobs, observations, sweep  # noqa: E402
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 # The version the package is tested with: one home, the venv's requirements file (make gl-venv).
 REQUIREMENTS = os.path.join(ROOT, "calibration", "grainlearning-requirements.txt")

@@ -72,14 +72,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
+from analysis import catalogue, layout, residual
+from analysis.figures import loop_figure
+from analysis.io import read_columns, write_csv, write_json
+from analysis.stress_strain import r_squared
+from lib import shoulder, sweep
 
-from analysis import catalogue, layout, residual  # noqa: E402
-from analysis.figures import loop_figure  # noqa: E402
-from analysis.io import read_columns, write_csv, write_json  # noqa: E402
-from analysis.stress_strain import r_squared  # noqa: E402
-from lib import shoulder, sweep  # noqa: E402
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 @dataclass(frozen=True)

@@ -27,18 +27,16 @@ import argparse
 import datetime
 import json
 import os
-import sys
 
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, ROOT)
+from analysis import layout
+from analysis import resistance as eq1
+from analysis.io import read_columns, write_json
+from calibration import loop
+from lib import bed_ranges
 
-from analysis import layout  # noqa: E402
-from analysis import resistance as eq1  # noqa: E402
-from analysis.io import read_columns, write_json  # noqa: E402
-from calibration import loop  # noqa: E402
-from lib import bed_ranges  # noqa: E402
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 PARAMETERS = os.path.join(ROOT, "calibration", "bed", "parameters.json")
 BOUNDS = bed_ranges.BALLAST_FRICTION_BOUNDS

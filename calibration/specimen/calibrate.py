@@ -25,17 +25,15 @@ import json
 import math
 import os
 import statistics
-import sys
 import tempfile
 import time
 
+from analysis import io, layout, stress_strain
+from calibration.specimen import lab_curve
+from lib import knobs, sweep
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, ROOT)
-
-from analysis import io, layout, stress_strain  # noqa: E402
-from calibration.specimen import lab_curve  # noqa: E402
-from lib import knobs, sweep  # noqa: E402
 
 PARAMETERS = os.path.join(HERE, "parameters.json")
 
