@@ -172,7 +172,7 @@ def _cli_thickness(args):
 def _run_spectrum(run_dir, summary):
     """A speed run's ballast acceleration spectrum (freqs Hz, amps g) from its series.csv; its figures go into
     ``summary["ballast_spectrum"]``. From the series with this analysis code, so a run made before a change of
-    the spectrum's figures (the centroid, 2026-12-18) is summarised like a new one."""
+    the spectrum's figures is summarised like a new one."""
     spectrum = track.ballast_acceleration_spectrum(pd.read_csv(os.path.join(run_dir, layout.SERIES_FILE)), fmax_hz=5000.0)
     summary["ballast_spectrum"] = track.spectrum_figures(*spectrum)
     return spectrum

@@ -35,26 +35,17 @@ capped at the weight of the panel the rails would lift (~20 kN,
 
 Timestep: the GlobalStiffnessTimeStepper's, at ``run_dt_safety`` x its critical
 step during the push (``dt_safety`` is the fresh bed's settling margin and keys
-the settled beds); yade_scripts/track.py's docstring gives the measured
-stability limit, ~2 x the estimate, of which the default 1.2 is 0.55-0.67.
+the settled beds); the measured stability limit is ~2 x the estimate, of which
+the default 1.2 is 0.55-0.67 (docs/performance.md).
 
 The push is the paper's, 1 mm/s (Section 2.2): ~6 s of simulated time, ~300,000
 steps, 45-60 min on one core at default resolution. A faster push was tried and not
 shown to give the same curve within 2 % (make resistance-rate, make
 resistance-rate-seeds; default resolution, Cundall damping 0.3, the absorbing
-bands off), so the study does not use one:
-- 2026-12-17, seed 1, over 0.5-6 mm after a 0.5 mm running mean (step 0.7 of the
-  critical): 0.02, 0.01 and 0.005 m/s agreed in level within 2 % (2.77, 2.85 and
-  2.82 kN), while at 1 mm/s the free sleeper climbed the ballast it dilates and Q
-  reached 5.2 kN, 41 % above the 0.02 m/s curve.
-- 2026-12-18, step 1.2 of the critical: seed 1's levels were 3.3 % apart (6.97 kN at
-  1 mm/s, 6.75 at 0.02 m/s; 16 % point by point). One seed cannot tell a rate
-  effect from another path of the same chaotic push: three 0.02 m/s pushes of seed
-  1 that differ only in the step (1.15 / 1.20 / 1.25 of the critical) are up to
-  6.4 % apart in level. Over three packings the 0.02 m/s level is -3 / +18 / +33 %
-  from the 1 mm/s one: mean +16 %, 95 % interval -29 ... +61 %.
-- The push's inertial number (summary.json ``inertial_number_push``) is 7.4e-4 at
-  1 mm/s, below the 1e-3 of quasi-static flow, and 0.015 at 0.02 m/s.
+bands off), so the study does not use one: over three packings the 0.02 m/s level
+differs from the 1 mm/s one by more than the 2 % (docs/resistance.md gives the
+figures and their commands). The push's inertial number is in summary.json
+(``inertial_number_push``; quasi-static flow is below 1e-3).
 The closed loop (calibration/loop.py) and make calibrate-resistance screen their
 many candidate pushes at 0.02 m/s against a 0.02 m/s baseline of their own
 (``seed1-push0.02``), and the tests push at 0.02 m/s: a stated screening rate,

@@ -39,14 +39,9 @@ GlobalStiffnessTimeStepper on the settled bed (``dt_safety`` is the fresh bed's
 settling margin and keys the settled beds). The stepper's estimate is
 1.41044 sqrt(m/k) per body and degree of freedom (set by the rotation of the
 smallest ballast clumps; lib/runner.critical_step_s writes its rule out). It
-does not fall under the load: through one Eq. 2 cycle on the 16 cm default bed
-it stayed at 1.640e-5 s (checked every 50 steps, the load up to 120 kN).
-Measured limit (one Eq. 2 cycle to 120 kN at a fixed dt, 2026-12-18): stable at
-1.2, 1.5 and 1.8 x the estimate on the 8, 16 and 24 cm default beds; at 2.2 x a
-particle escaped within 500-1200 steps on the 8 and 24 cm beds (and on the
-unloaded 16 cm bed). The 16 cm bed of another packing (seed 2, estimate
-1.38e-5 s) likewise: stable at 1.8 x, a particle escaped at 2.2 x. So the
-limit is ~2 x the estimate, and the default 1.2 is 0.55-0.67 of it; the run stops
+does not fall under the load, and the measured stable limit on the default beds
+is ~2 x the estimate (docs/performance.md: stable at 1.8 x, a particle escaped at
+2.2 x), of which the default 1.2 is 0.55-0.67; the run stops
 (exit 3) if its fixed step reaches that limit over the estimate re-made during the run
 (lib/runner.check_step, every 2000 steps)
 (contact dashpots lower it: see Damping). For

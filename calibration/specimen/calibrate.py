@@ -40,8 +40,8 @@ PARAMETERS = os.path.join(HERE, "parameters.json")
 
 def lab_targets():
     curve = lab_curve.lab_curve()
-    # the same measure as yade_scripts/specimen.py's of the model (the lab curve's nearest grid point, used
-    # until 2026-12-17, put the target at 89.5 MPa instead of 88.2)
+    # the same measure as yade_scripts/specimen.py's of the model (not the lab curve's nearest grid point,
+    # which puts the target at 89.5 MPa instead of 88.2)
     return {"peak_stress_MPa": float(curve["stress_MPa"].max()),
             "secant_modulus_at_half_peak_MPa": stress_strain.secant_modulus_at_half_peak(curve["strain"],
                                                                                        curve["stress_MPa"])}
