@@ -101,3 +101,36 @@ def test_the_yade_side_mutation_list_matches_the_code():
         text = open(os.path.join(ROOT, m.path)).read()
         assert text.count(m.old) == 1, (m.name, m.path)
         assert m.old != m.new and all(os.path.exists(os.path.join(ROOT, t.split("::")[0])) for t in m.tests), m.name
+
+
+def _imports_within(folder, package):
+    """{module: modules of ``package`` it imports} for the .py files of ``folder`` (read, not imported)."""
+    import ast
+
+    found = {}
+    for name in sorted(os.listdir(os.path.join(ROOT, folder))):
+        if not name.endswith(".py"):
+            continue
+        tree = ast.parse(open(os.path.join(ROOT, folder, name)).read())
+        targets = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                targets |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                targets |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}
+        found[name[:-3]] = {t.split(".")[len(package.split("."))] for t in targets if t.startswith(package + ".")}
+    return found
+
+
+def test_the_residual_analysis_is_parts_of_at_most_800_lines_without_import_cycles():
+    folder = os.path.join("analysis", "residual")
+    for name in os.listdir(os.path.join(ROOT, folder)):
+        if name.endswith(".py"):
+            n = sum(1 for _ in open(os.path.join(ROOT, folder, name)))
+            assert n <= 800, f"{folder}/{name}: {n} lines"
+    graph = {m: deps - {m} for m, deps in _imports_within(folder, "analysis.residual").items() if m != "__init__"}
+    done = set()
+    while graph.keys() - done:  # take the parts whose imports are all taken; a cycle leaves some forever
+        ready = {m for m in graph.keys() - done if graph[m] <= done}
+        assert ready, f"import cycle among {sorted(graph.keys() - done)}"
+        done |= ready

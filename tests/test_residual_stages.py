@@ -1,4 +1,4 @@
-"""The residual analysis on records as they come (analysis/residual.py): effects in stages, noise that is
+"""The residual analysis on records as they come (analysis/residual/): effects in stages, noise that is
 not white, an honest verdict, messy records, and the CLI convention.
 
 The records are made by analysis.synthetic (effects written out there, not through analysis.residual);
