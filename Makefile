@@ -65,7 +65,7 @@ test: deps
 	-@$(MAKE) --no-print-directory gl-venv  # GrainLearning's venv, for its test; the suite says so if it cannot be made
 	YADE_REQUIRED=1 $(PY) -m pytest -q -n $(JOBS) --dist loadscope --durations=15 tests
 
-# make study runs its steps side by side on one pool of JOBS model slots (lib/slots.py): every yade run of
+# make study runs its steps side by side on one pool of JOBS model slots (lib/batch/slots.py): every yade run of
 # every step waits for a slot before it builds its model, so no core idles while a step's last run finishes
 # (one step after the other, each step's last run ran beside an idle slot). A step starts when the
 # steps it needs are done: resistance, thickness, speed and the loop after beds (which loads the shipped
@@ -97,7 +97,7 @@ study: deps
 	@start=$$(date +%s); rm -rf $(RESULTS)/.slots; mkdir -p $(RESULTS)/.slots; \
 	STUDY_SLOTS=$(abspath $(RESULTS))/.slots:$(JOBS) $(MAKE) --no-print-directory -j study-steps; \
 	$(PY) -c "import glob,json,sys; json.dump({'wall_time_s': float(sys.argv[1]), 'targets': sys.argv[2], \
-	    'schedule': 'steps side by side on a pool of slots (lib/slots.py)', 'slots': int(sys.argv[4]), \
+	    'schedule': 'steps side by side on a pool of slots (lib/batch/slots.py)', 'slots': int(sys.argv[4]), \
 	    'beds_loaded_from_cache': {p.split('/')[-2]: json.load(open(p))['from_cache'] for p in sorted(glob.glob('$(RESULTS)/bed/*/bed.json'))}, \
 	    'shipped_beds_used': not sys.argv[3]}, open('$(RESULTS)/study_wall_time.json', 'w'))" $$(( $$(date +%s) - start )) "$(STUDY_TARGETS)" "$(FRESH_BEDS)" "$(JOBS)"
 	@echo "study done: see $(RESULTS)/ and report/index.html"
@@ -119,7 +119,7 @@ study.%:
 SPECIMEN_KEYS := peak_stress_MPa strain_at_peak r2_pre_peak r2_post_peak secant_modulus_at_half_peak_MPa \
 	n_fine n_coarse wall_time_s steps inertial_number_at_peak particle_steps_per_s
 specimen: deps
-	$(PY) -m lib.sweep yade_scripts/specimen.table yade_scripts/specimen.py --experiment specimen \
+	$(PY) -m lib.batch.sweep yade_scripts/specimen.table yade_scripts/specimen.py --experiment specimen \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
 	$(PY) -m analysis aggregate $(RESULTS)/specimen --runs seed1 seed2 seed3 seed4 --keys $(SPECIMEN_KEYS) \
 	    --out $(RESULTS)/specimen/summary.json
@@ -129,7 +129,7 @@ specimen: deps
 RESISTANCE_KEYS := Q0_kN B Z C N r2_fit r2_vs_measured rmse_vs_measured_kN correlation_vs_measured ballast_friction peak_resistance_kN resistance_at_2mm_kN inertial_number_push \
 	n_ballast n_asphalt n_subgrade wall_time_s particle_steps_per_s
 resistance: deps shipped-beds
-	$(PY) -m lib.sweep yade_scripts/resistance.table yade_scripts/resistance.py --experiment resistance \
+	$(PY) -m lib.batch.sweep yade_scripts/resistance.table yade_scripts/resistance.py --experiment resistance \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
 	$(PY) -m analysis aggregate $(RESULTS)/resistance --runs seed1 --keys $(RESISTANCE_KEYS) \
 	    --out $(RESULTS)/resistance/summary.json
@@ -156,9 +156,9 @@ resistance-rate: deps shipped-beds
 RATE_SEED_RUNS := seed2 seed3
 resistance-rate-seeds: deps shipped-beds
 	$(MAKE) --no-print-directory resistance-rate RATE_FAST=0.02
-	$(PY) -m lib.sweep yade_scripts/speed_beds.table yade_scripts/bed.py --experiment bed \
+	$(PY) -m lib.batch.sweep yade_scripts/speed_beds.table yade_scripts/bed.py --experiment bed \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) --rows missing resolution="'default'"
-	$(PY) -m lib.sweep yade_scripts/resistance_rate_seeds.table yade_scripts/resistance.py --experiment resistance \
+	$(PY) -m lib.batch.sweep yade_scripts/resistance_rate_seeds.table yade_scripts/resistance.py --experiment resistance \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) --rows missing resolution="'default'"
 	$(PY) -m analysis resistance-rate-seeds \
 	    --fast $(RESULTS)/resistance/seed1-push0.02/series.csv $(foreach s,$(RATE_SEED_RUNS),$(RESULTS)/resistance/$(s)-push0.02/series.csv) \
@@ -167,14 +167,14 @@ resistance-rate-seeds: deps shipped-beds
 
 # The sweeps run as parallel single-thread yade jobs; a failed row fails the target.
 thickness: deps shipped-beds
-	$(PY) -m lib.sweep yade_scripts/thickness.table yade_scripts/track.py --experiment thickness \
+	$(PY) -m lib.batch.sweep yade_scripts/thickness.table yade_scripts/track.py --experiment thickness \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'thickness'"
 	$(PY) -m analysis summarize-thickness $(RESULTS)/thickness --runs t8cm t16cm t24cm \
 	    --out $(RESULTS)/thickness/summary.json
 
 SPEED_RUNS := v80kmh v120kmh v160kmh
 speed: deps shipped-beds
-	$(PY) -m lib.sweep yade_scripts/speed.table yade_scripts/track.py --experiment speed \
+	$(PY) -m lib.batch.sweep yade_scripts/speed.table yade_scripts/track.py --experiment speed \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'speed'"
 	$(PY) -m analysis summarize-speed $(RESULTS)/speed --runs $(SPEED_RUNS) \
 	    --out $(RESULTS)/speed/summary.json
@@ -187,9 +187,9 @@ SPEED_SEED_RUNS := $(foreach s,2 3,$(addsuffix -seed$(s),$(SPEED_RUNS)))
 speed-seeds: deps shipped-beds
 	@(for r in $(SPEED_RUNS); do test -f $(RESULTS)/speed/$$r/summary.json || exit 1; done) \
 	    || $(MAKE) --no-print-directory speed
-	$(PY) -m lib.sweep yade_scripts/speed_beds.table yade_scripts/bed.py --experiment bed \
+	$(PY) -m lib.batch.sweep yade_scripts/speed_beds.table yade_scripts/bed.py --experiment bed \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
-	$(PY) -m lib.sweep yade_scripts/speed_seeds.table yade_scripts/track.py --experiment speed_seeds \
+	$(PY) -m lib.batch.sweep yade_scripts/speed_seeds.table yade_scripts/track.py --experiment speed_seeds \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" experiment="'speed_seeds'"
 	$(PY) -m analysis summarize-speed-seeds --runs $(addprefix $(RESULTS)/speed/,$(SPEED_RUNS)) \
 	    $(addprefix $(RESULTS)/speed_seeds/,$(SPEED_SEED_RUNS)) --out $(RESULTS)/speed_seeds/summary.json
@@ -203,7 +203,7 @@ BIAXIAL_EXPERIMENT ?= biaxial
 BIAXIAL_ROLLING ?=
 BIAXIAL_RUNS := c10kPa c30kPa c90kPa
 biaxial: deps
-	$(PY) -m lib.sweep yade_scripts/biaxial.table yade_scripts/biaxial.py --experiment $(BIAXIAL_EXPERIMENT) \
+	$(PY) -m lib.batch.sweep yade_scripts/biaxial.table yade_scripts/biaxial.py --experiment $(BIAXIAL_EXPERIMENT) \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" \
 	    experiment="'$(BIAXIAL_EXPERIMENT)'" $(if $(BIAXIAL_ROLLING),rolling_resistance=$(BIAXIAL_ROLLING))
 	$(PY) -m analysis summarize-biaxial $(RESULTS)/$(BIAXIAL_EXPERIMENT) --runs $(BIAXIAL_RUNS) \
@@ -238,7 +238,7 @@ bed-check: deps
 # and described in results/bed/<row>/ (Figure 9); a bed already in the cache (the shipped ones) is only
 # loaded and drawn.
 beds: deps shipped-beds
-	$(PY) -m lib.sweep yade_scripts/beds.table yade_scripts/bed.py --experiment bed \
+	$(PY) -m lib.batch.sweep yade_scripts/beds.table yade_scripts/bed.py --experiment bed \
 	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
 
 # The settled smoke bed that the tests load instead of settling it (~8 min) in every session. Its cache
@@ -276,7 +276,7 @@ endif
 # fails until then): beds.table with an empty cache, each row's params.json kept as provenance-<row>.json.
 study-beds: deps
 	rm -rf $(SETTLED_BEDS).new && mkdir -p $(SETTLED_BEDS).new
-	$(PY) -m lib.sweep yade_scripts/beds.table yade_scripts/bed.py --experiment bed --results $(CURDIR)/$(SETTLED_BEDS).new/results \
+	$(PY) -m lib.batch.sweep yade_scripts/beds.table yade_scripts/bed.py --experiment bed --results $(CURDIR)/$(SETTLED_BEDS).new/results \
 	    --jobs $(JOBS) resolution="'default'" cache_dir="'$(CURDIR)/$(SETTLED_BEDS).new'"
 	for row in $$(awk '!/^#/ && NF && $$1 != "description" {print $$1}' yade_scripts/beds.table); do \
 	  mv $(SETTLED_BEDS).new/results/bed/$$row/params.json $(SETTLED_BEDS).new/provenance-$$row.json; \
@@ -301,9 +301,9 @@ lab-curve:
 loads:
 	$(PY) -m loads data
 
-# BENCH_PARTS picks some of lib.bench's parts (e.g. make bench BENCH_PARTS=thickness_sweep); unset, all of them
+# BENCH_PARTS picks some of lib.batch.bench's parts (e.g. make bench BENCH_PARTS=thickness_sweep); unset, all of them
 bench: deps shipped-beds
-	$(PY) -m lib.bench --results $(RESULTS) $(if $(BENCH_PARTS),--parts $(BENCH_PARTS))
+	$(PY) -m lib.batch.bench --results $(RESULTS) $(if $(BENCH_PARTS),--parts $(BENCH_PARTS))
 
 # GrainLearning (the DEM community's Bayesian calibration) in its own venv, with the system site packages so that
 # Debian's numpy, scipy and pandas are used (calibration/grainlearning.py; its version: calibration/grainlearning-requirements.txt)

@@ -8,7 +8,7 @@ parameters, writes them as a yade-batch table, lets a callback run the table, an
   ``lib/knobs.py``) with units and bounds, the control and observed columns, and the reference curve;
   :func:`reference_file` writes the reference in GrainLearning's format (space-separated, ``# `` header);
 - :func:`callback`: runs GrainLearning's table through the package's own sweep runner
-  (``lib/sweep.py``: one single-thread yade job per row, every row's result checked), the scripts
+  (``lib/batch/sweep.py``: one single-thread yade job per row, every row's result checked), the scripts
   writing their observations with ``observations='grainlearning'`` (``lib/observations.py``), so a
   failed row fails the calibration instead of being read as missing data;
 - :func:`posterior`: the posterior's mean and standard deviation per parameter, and the samples.
@@ -40,7 +40,8 @@ sys.path.insert(0, ROOT)
 from analysis.io import write_json  # noqa: E402
 from calibration import loop  # noqa: E402
 from calibration.track import table4  # noqa: E402
-from lib import bed_ranges, knobs, observations, sweep  # noqa: E402
+from lib import bed_ranges, knobs, observations  # noqa: E402
+from lib.batch import sweep  # noqa: E402
 
 # The version the package is tested with: one home, the venv's requirements file (make gl-venv).
 REQUIREMENTS = os.path.join(ROOT, "calibration", "grainlearning-requirements.txt")
@@ -139,7 +140,7 @@ def reference_file(c, folder):
 
 
 def callback(c, resolution, results, jobs=2, extra=()):
-    """GrainLearning's callback: run the iteration's table through ``lib.sweep``; a failed row raises.
+    """GrainLearning's callback: run the iteration's table through ``lib.batch.sweep``; a failed row raises.
 
     Every row runs ``c.script`` with ``resolution``, ``observations='grainlearning'`` and ``obs_dir`` =
     the iteration's folder, so the observation files land where GrainLearning reads them; the runs'

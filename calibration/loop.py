@@ -79,7 +79,8 @@ from analysis import residual  # noqa: E402
 from analysis.figures import loop_figure  # noqa: E402
 from analysis.io import read_columns, write_csv, write_json  # noqa: E402
 from analysis.stress_strain import r_squared  # noqa: E402
-from lib import bed_ranges, shoulder, sweep  # noqa: E402
+from lib import bed_ranges, shoulder  # noqa: E402
+from lib.batch import sweep  # noqa: E402
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ import sys
 import pytest
 
 from conftest import ROOT
-from lib import bench
+from lib.batch import bench
 
 
 def test_best_makespan_is_the_optimal_schedule_of_single_thread_rows():
@@ -44,7 +44,7 @@ def test_serial_parallel_parallel_serial_cancels_a_linear_drift_in_machine_speed
 
 
 def test_unknown_bench_part_stops_before_any_run():
-    out = subprocess.run([sys.executable, "-m", "lib.bench", "--parts", "specimen,thickness_swep"],
+    out = subprocess.run([sys.executable, "-m", "lib.batch.bench", "--parts", "specimen,thickness_swep"],
                          capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert out.returncode == 2
     assert "thickness_swep" in out.stderr and "known:" in out.stderr

@@ -59,7 +59,7 @@ def test_every_shipped_table_names_only_parameters_of_the_script_the_makefile_ru
 def test_every_command_line_prints_its_help():
     """--help of each entry point and of each analysis subcommand (a stray % in a help text breaks argparse)."""
     modules = ("analysis", "calibration.specimen.calibrate", "calibration.resistance.calibrate", "calibration.loop",
-               "lib.sweep", "lib.bench")
+               "lib.batch.sweep", "lib.batch.bench")
     for module in modules:
         out = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True, cwd=ROOT)
         assert out.returncode == 0 and "usage" in out.stdout, f"{module} --help: {out.stderr[-300:]}"
@@ -134,3 +134,11 @@ def test_the_residual_analysis_is_parts_of_at_most_800_lines_without_import_cycl
         ready = {m for m in graph.keys() - done if graph[m] <= done}
         assert ready, f"import cycle among {sorted(graph.keys() - done)}"
         done |= ready
+
+
+def test_the_model_builders_of_lib_never_import_the_batch_machinery():
+    """lib/ holds the model builders, lib/batch/ the machinery that starts and checks many runs: the machinery
+    may use the builders, a builder never the machinery (the yade scripts use both)."""
+    offenders = {m: deps for m, deps in _imports_within("lib", "lib").items() if "batch" in deps}
+    assert not offenders, f"lib/ modules importing lib.batch: {sorted(offenders)}"
+    assert os.path.isfile(os.path.join(ROOT, "lib", "batch", "__init__.py"))

@@ -1,6 +1,6 @@
-"""make study's pool of model slots (lib/slots.py): the bound, the waiting order, and what a crash leaves.
+"""make study's pool of model slots (lib/batch/slots.py): the bound, the waiting order, and what a crash leaves.
 
-Plain Python (no yade): the holders are `python3 -m lib.slots LABEL -- COMMAND` processes, the way a
+Plain Python (no yade): the holders are `python3 -m lib.batch.slots LABEL -- COMMAND` processes, the way a
 yade run holds its slot from its start to its end.
 """
 import os
@@ -12,7 +12,7 @@ import time
 import pytest
 from conftest import ROOT, most_at_once
 
-from lib import slots
+from lib.batch import slots
 
 # a holder: writes "<label> <start> <end>" (wall clock, s) after holding its slot for hold_s
 HOLDER = ("import sys, time; t0 = time.time(); time.sleep(float(sys.argv[2])); "
@@ -25,7 +25,7 @@ def holder(pool, n, log, label, hold_s=0.4, priority=None, grace_s=None):
         env["STUDY_SLOT_PRIORITY"] = str(priority)
     if grace_s is not None:
         env["STUDY_SLOT_GRACE_S"] = str(grace_s)
-    return subprocess.Popen([sys.executable, "-m", "lib.slots", label, "--", sys.executable, "-c", HOLDER,
+    return subprocess.Popen([sys.executable, "-m", "lib.batch.slots", label, "--", sys.executable, "-c", HOLDER,
                              str(log), str(hold_s), label], cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True)
 
 
@@ -96,7 +96,7 @@ def test_a_free_slot_goes_to_the_lowest_priority_number_not_to_the_first_come(tm
 def test_a_killed_holder_frees_its_slot_and_a_dead_waiters_ticket_is_skipped(tmp_path):
     pool = tmp_path / "pool"
     env = dict(os.environ, STUDY_SLOTS=f"{pool}:1")
-    proc = subprocess.Popen([sys.executable, "-m", "lib.slots", "crash", "--", sys.executable, "-c",
+    proc = subprocess.Popen([sys.executable, "-m", "lib.batch.slots", "crash", "--", sys.executable, "-c",
                              "print('holding', flush=True); import time; time.sleep(60)"],
                             cwd=ROOT, env=env, stdout=subprocess.PIPE, text=True, start_new_session=True)
     assert proc.stdout.readline().strip() == "holding"

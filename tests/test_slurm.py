@@ -18,7 +18,7 @@ import time
 import pytest
 
 from conftest import ROOT, requires_yade
-from lib import slurm, sweep
+from lib.batch import slurm, sweep
 
 DAEMONS = ("munged", "slurmctld", "slurmd")
 CLIENTS = ("sbatch", "squeue", "scontrol", "scancel", "sinfo")
@@ -326,7 +326,7 @@ def cluster():
 
 
 def sweep_cmd(cluster, table, script, experiment, results, *extra, timeout=300):
-    cmd = [sys.executable, "-m", "lib.sweep", str(table), script, "--experiment", experiment,
+    cmd = [sys.executable, "-m", "lib.batch.sweep", str(table), script, "--experiment", experiment,
            "--results", str(results), *extra]
     out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=cluster.env, timeout=timeout)
     return out

@@ -2,7 +2,7 @@
 
 The Makefile's PY is replaced by a script that logs each step's model work (a sweep, a loop, the
 report: its name, --jobs, the pool it was given, start and end time), holds one slot of that pool
-(lib/slots.py, as each yade run does) for a moment and exits with a chosen status; `python -c` (the
+(lib/batch/slots.py, as each yade run does) for a moment and exits with a chosen status; `python -c` (the
 wall-time record) goes to the real interpreter. What is checked is the Makefile's own logic: the steps
 run side by side on one pool of JOBS slots, each after the steps it needs, and a failed step fails
 `make study`.
@@ -23,9 +23,9 @@ FAKE_PY = textwrap.dedent("""\
     if args[:1] == ["-c"]:
         os.execv({python!r}, [{python!r}] + args)
     sys.path.insert(0, {root!r})
-    from lib import slots
+    from lib.batch import slots
     log = os.environ["FAKE_PY_LOG"]
-    if args[:2] == ["-m", "lib.sweep"]:
+    if args[:2] == ["-m", "lib.batch.sweep"]:
         step = args[args.index("--experiment") + 1]
     elif args[:2] == ["-m", "calibration.loop"]:
         step = "loop." + ".".join(args[args.index("--experiments") + 1:]) if "--experiments" in args else "loop"
@@ -58,7 +58,7 @@ def study(tmp_path, targets, jobs=2, fail=""):
     fake.write_text(FAKE_PY.format(python=sys.executable, root=ROOT))
     fake.chmod(0o755)
     log = tmp_path / "steps.jsonl"
-    # a short grace (lib/slots.py GRACE_S): the fake runs' successors come at once; tests/test_slots.py checks it
+    # a short grace (lib/batch/slots.py GRACE_S): the fake runs' successors come at once; tests/test_slots.py checks it
     env = dict(os.environ, FAKE_PY_LOG=str(log), FAKE_PY_FAIL=fail, STUDY_SLOT_GRACE_S="0.3")
     env.pop("STUDY_SLOTS", None)
     out = subprocess.run(["make", "--no-print-directory", "-C", ROOT, "study", f"PY={fake}", f"YADE={fake}",

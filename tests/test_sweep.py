@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from conftest import ROOT, requires_yade
-from lib import sweep
+from lib.batch import sweep
 
 
 def test_table_reader_checks_shape(tmp_path):
@@ -33,7 +33,7 @@ def test_a_failing_row_fails_the_sweep_and_is_named_under_a_path_with_a_space(tm
     results = tmp_path / "my results"
     table = tmp_path / "two.table"
     table.write_text("description dt_safety\ngood 0.7\nboom 40\n")
-    out = subprocess.run([sys.executable, "-m", "lib.sweep", str(table), "yade_scripts/specimen.py",
+    out = subprocess.run([sys.executable, "-m", "lib.batch.sweep", str(table), "yade_scripts/specimen.py",
                           "--experiment", "specimen", "--results", str(results), "resolution='smoke'"],
                          capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert out.returncode != 0
@@ -93,7 +93,7 @@ def test_a_terminated_sweep_ends_its_batch_and_jobs_and_leaves_no_table(tmp_path
     table = tmp_path / "t.table"
     table.write_text("description seed\na 1\n")
     env = dict(os.environ, PATH=f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
-    sweep_proc = subprocess.Popen([sys.executable, "-m", "lib.sweep", str(table), "yade_scripts/specimen.py",
+    sweep_proc = subprocess.Popen([sys.executable, "-m", "lib.batch.sweep", str(table), "yade_scripts/specimen.py",
                                    "--experiment", "specimen", "--results", str(tmp_path / "results")],
                                   cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120  # generous: on a loaded machine the stand-in may take a while to start its job

@@ -58,7 +58,8 @@ import pandas as pd
 from analysis.figures import bed_figure
 from lib import bed, bed_check, gradation, monitors, shapes
 from lib import params as lp
-from lib import results, slots
+from lib import results
+from lib.batch import slots
 
 
 try:
@@ -88,7 +89,7 @@ if p["dry_run"]:
 
 run_name = lp.run_name(p["run_name"], O.tags, f"{p['resolution']}-t{round(100 * p['asphalt_thickness_m'])}cm-seed{p['seed']}")
 lp.output_or_exit("bed", p["results_dir"], "bed", run_name)  # before any simulation
-# one of make study's shared slots (lib/slots.py; no pool outside make study: at once)
+# one of make study's shared slots (lib/batch/slots.py; no pool outside make study: at once)
 slots.hold(f"bed {run_name}")
 start = time.time()
 try:
@@ -168,7 +169,7 @@ passed = report["check"]["passed"] or not p["enforce_check"]
 with results.RunFolder(p["results_dir"], "bed", run_name) as out:
     out.write_json("bed.json", report)
     if passed:
-        out.write_json("summary.json", report)  # what lib.sweep checks for a finished row: none for a failed check
+        out.write_json("summary.json", report)  # what lib.batch.sweep checks for a finished row: none for a failed check
     out.write_csv("particles.csv", particles)
     out.write_json("params.json", {"parameters": p, "bed_calibration": bed_cal, "provenance": results.provenance()})
     bed_figure(particles, out.file("bed.png"), title=f"bed {run_name}: {report['counts']}")

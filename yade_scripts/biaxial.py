@@ -84,7 +84,8 @@ from analysis import biaxial as ab
 from lib import bed
 from lib import biaxial as bx
 from lib import params as lp
-from lib import results, runner, slots
+from lib import results, runner
+from lib.batch import slots
 
 
 def validate(p):
@@ -149,7 +150,7 @@ except lp.ParameterError as exc:
 run_name = lp.run_name(p["run_name"], O.tags,
                        f"{p['resolution']}-{p['confining_kPa']:g}kPa-rr{eta:g}-seed{p['seed']}")
 lp.output_or_exit("biaxial", p["results_dir"], p["experiment"], run_name)  # before any simulation
-# one of make study's shared slots (lib/slots.py; no pool outside make study: at once)
+# one of make study's shared slots (lib/batch/slots.py; no pool outside make study: at once)
 slots.hold(f"biaxial {run_name}")
 wall_start = time.time()
 sigma3 = p["confining_kPa"] * 1e3

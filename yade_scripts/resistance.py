@@ -113,7 +113,8 @@ from analysis import resistance as fit_eq1
 from analysis.figures import resistance_figure
 from lib import bed, bed_ranges, bed_switches
 from lib import params as lp
-from lib import knobs, monitors, observations, planar_rotation, results, runner, shoulder, slots, vtk_forces
+from lib import knobs, monitors, observations, planar_rotation, results, runner, shoulder, vtk_forces
+from lib.batch import slots
 
 
 def validate(p):
@@ -155,7 +156,7 @@ except lp.ParameterError as exc:
 run_name = lp.run_name(p["run_name"], O.tags,
                        f"{p['resolution']}-t{round(100 * p['asphalt_thickness_m'])}cm-seed{p['seed']}")
 lp.output_or_exit("resistance", p["results_dir"], "resistance", run_name)  # before any simulation
-# one of make study's shared slots (lib/slots.py; no pool outside make study: at once)
+# one of make study's shared slots (lib/batch/slots.py; no pool outside make study: at once)
 slots.hold(f"resistance {run_name}")
 wall_start = time.time()
 try:

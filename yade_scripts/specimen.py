@@ -74,7 +74,8 @@ import pandas as pd
 from analysis import stress_strain
 from analysis.figures import specimen_figure
 from lib import params as lp
-from lib import knobs, monitors, observations, results, runner, slots
+from lib import knobs, monitors, observations, results, runner
+from lib.batch import slots
 from lib.bonds import intact_bonds
 from lib import specimen as spec
 from lib.gradation import check_gradation
@@ -109,7 +110,7 @@ except lp.ParameterError as exc:
 
 run_name = lp.run_name(p["run_name"], O.tags, f"{p['resolution']}-seed{p['seed']}")
 lp.output_or_exit("specimen", p["results_dir"], "specimen", run_name)  # before any simulation
-# one of make study's shared slots (lib/slots.py; no pool outside make study: at once)
+# one of make study's shared slots (lib/batch/slots.py; no pool outside make study: at once)
 slots.hold(f"specimen {run_name}")
 wall_start = time.time()
 rng = np.random.default_rng(p["seed"])

@@ -131,7 +131,8 @@ from analysis import track as track_analysis
 from analysis.figures import track_figure
 from lib import bed, bed_switches, monitors
 from lib import params as lp
-from lib import knobs, observations, planar_rotation, results, runner, slots
+from lib import knobs, observations, planar_rotation, results, runner
+from lib.batch import slots
 from calibration.track import table4
 from loads import eq2
 from loads.fileformat import LoadFileError, read_load_history
@@ -211,7 +212,7 @@ load_label = "eq2" if p["load"] == "eq2" else os.path.splitext(os.path.basename(
 run_name = lp.run_name(p["run_name"], O.tags,
                        f"{p['resolution']}-t{round(100 * p['asphalt_thickness_m'])}cm-{load_label}-seed{p['seed']}")
 lp.output_or_exit("track", p["results_dir"], p["experiment"], run_name)  # before any simulation
-# one of make study's shared slots (lib/slots.py; no pool outside make study: at once)
+# one of make study's shared slots (lib/batch/slots.py; no pool outside make study: at once)
 slots.hold(f"track {run_name}")
 wall_start = time.time()
 try:

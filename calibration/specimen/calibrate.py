@@ -35,7 +35,8 @@ sys.path.insert(0, ROOT)
 
 from analysis import io, stress_strain  # noqa: E402
 from calibration.specimen import lab_curve  # noqa: E402
-from lib import knobs, sweep  # noqa: E402
+from lib import knobs  # noqa: E402
+from lib.batch import sweep  # noqa: E402
 
 PARAMETERS = os.path.join(HERE, "parameters.json")
 
@@ -52,7 +53,7 @@ def lab_targets():
 def run_batch(cal, seeds, resolution, results, tag, engine="local"):
     """Run one specimen per seed with calibration values ``cal`` through the sweep runner; return their summaries.
 
-    The same runner as every make target (lib/sweep.py): ``engine`` is ``local``
+    The same runner as every make target (lib/batch/sweep.py): ``engine`` is ``local``
     (yade-batch here) or ``slurm`` (a job array), with the same check of every row.
     """
     with tempfile.TemporaryDirectory() as work:

@@ -6,14 +6,14 @@ folders are written whole or not at all, ``lib/results.py``). This check is the
 same for both engines. Rows that failed are named with the end of their logs, and
 the command exits non-zero.
 
-    /usr/bin/python3 -m lib.sweep TABLE SCRIPT --experiment NAME [--results DIR] [--jobs N]
+    /usr/bin/python3 -m lib.batch.sweep TABLE SCRIPT --experiment NAME [--results DIR] [--jobs N]
         [--engine local|slurm] [--rows all|missing] [--sbatch-args "..."] [name=value ...]
 
 Engines:
 
 * ``local`` (default): ``yade-batch -j JOBS --job-threads 1`` on this machine.
 * ``slurm``: the table as a SLURM job array, one task per row running
-  ``yade -n -x SCRIPT name=value ...`` on one CPU (``lib/slurm.py``); the sweep
+  ``yade -n -x SCRIPT name=value ...`` on one CPU (``lib/batch/slurm.py``); the sweep
   waits for the array, then checks the rows. Extra sbatch options (partition,
   account, time limit, ...) come from ``$SWEEP_SBATCH_ARGS`` and ``--sbatch-args``.
   ``--jobs`` does not apply: SLURM decides how many tasks run at once.
@@ -39,7 +39,7 @@ import subprocess
 import sys
 import tempfile
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # lib/batch/ -> the checkout
 ENGINES = ("local", "slurm")
 ROWS = ("all", "missing")
 # Columns that are not script parameters, or whose value in params.json is not the cell's.
@@ -302,7 +302,7 @@ def run(table, script, experiment, results, jobs=2, extra=(), only=None, engine=
     d = header.index("description")
     indices = [i for i, r in enumerate(body) if only is None or r[d] in only]
     if engine == "slurm":  # refuse a table the engine cannot pass on before anything is removed or submitted
-        from lib import slurm
+        from lib.batch import slurm
 
         for i in indices:
             slurm.row_words(header, body[i])
@@ -335,7 +335,7 @@ def run(table, script, experiment, results, jobs=2, extra=(), only=None, engine=
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python3 -m lib.sweep", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python3 -m lib.batch.sweep", description=__doc__.splitlines()[0])
     parser.add_argument("table")
     parser.add_argument("script")
     parser.add_argument("--experiment", required=True)
@@ -364,7 +364,7 @@ def main(argv=None):
     args = parser.parse_intermixed_args(argv)
     sbatch_args = ()
     if args.engine == "slurm":
-        from lib import slurm
+        from lib.batch import slurm
 
         sbatch_args = slurm.sbatch_args(args.sbatch_args)
     try:

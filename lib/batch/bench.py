@@ -27,10 +27,10 @@ import subprocess
 import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # lib/batch/ -> the checkout
 sys.path.insert(0, ROOT)
 
-from lib import sweep  # noqa: E402
+from lib.batch import sweep  # noqa: E402
 
 
 def yade(script, *args):
@@ -135,7 +135,7 @@ def drift_cancelling_speedup(serial_s, parallel_s):
 
 def _sweep_once(results, folder, jobs, resolution):
     start = time.time()
-    cmd = [sys.executable, "-m", "lib.sweep", "yade_scripts/thickness.table", "yade_scripts/track.py",
+    cmd = [sys.executable, "-m", "lib.batch.sweep", "yade_scripts/thickness.table", "yade_scripts/track.py",
            "--experiment", "thickness", "--results", folder, "--jobs", str(jobs), f"resolution='{resolution}'",
            "experiment='thickness'", "cycles=1", f"cache_dir='{os.path.join(results, 'cache')}'"]
     if os.path.exists(folder):
@@ -176,7 +176,7 @@ PARTS = ("specimen", "bed_runs", "thickness_sweep", "study")
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python3 -m lib.bench", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python3 -m lib.batch.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--results", default="results")
     parser.add_argument("--parts", default=",".join(PARTS),
                         help=f"comma-separated, of {', '.join(PARTS)} (default: all); bench.json holds those measured")

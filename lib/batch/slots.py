@@ -1,7 +1,7 @@
 """A machine-wide pool of model slots, shared by every yade run that `make study` starts.
 
 `make study` starts its experiments side by side (the specimen seeds, the resistance push, the two
-track sweeps, the closed loop of each experiment), each as its own process tree (lib.sweep ->
+track sweeps, the closed loop of each experiment), each as its own process tree (lib.batch.sweep ->
 yade-batch -> yade, calibration.loop -> yade), so that no core idles while one experiment's last
 run finishes. Each yade run takes one of N slots before it builds its model and holds it until the
 process ends: at most N models step at once, however many runs are waiting.
@@ -210,12 +210,12 @@ def hold(label, environ=None, stream=sys.stderr):
 
 
 def main(argv=None):
-    """``python3 -m lib.slots LABEL -- COMMAND ...``: run COMMAND holding a slot (for tests and shells)."""
+    """``python3 -m lib.batch.slots LABEL -- COMMAND ...``: run COMMAND holding a slot (for tests and shells)."""
     import subprocess
 
     argv = list(sys.argv[1:] if argv is None else argv)
     if "--" not in argv or argv.index("--") != 1 or len(argv) < 3:
-        raise SystemExit("usage: python3 -m lib.slots LABEL -- COMMAND [ARG ...]")
+        raise SystemExit("usage: python3 -m lib.batch.slots LABEL -- COMMAND [ARG ...]")
     try:
         hold(argv[0])
     except SlotError as exc:

@@ -1,4 +1,4 @@
-"""The SLURM engine of :mod:`lib.sweep`: a batch table as a job array, one array task per row.
+"""The SLURM engine of :mod:`lib.batch.sweep`: a batch table as a job array, one array task per row.
 
 Each task runs ``yade -j T -n -x SCRIPT name=value ...`` with its row's cells as
 ``name=value`` words (the scripts read them through ``lib.params.collect``) and
@@ -11,7 +11,7 @@ whole table, so ``--array=1,3`` says which rows a submission holds.
 
 The repository, ``results/`` and its ``cache/`` must be on a filesystem that the
 compute nodes share with the submitting host (see docs/cluster.md).
-Whether a row succeeded is decided by :mod:`lib.sweep` from its result folder; the
+Whether a row succeeded is decided by :mod:`lib.batch.sweep` from its result folder; the
 job states collected here only add detail to the failure messages.
 """
 import os
@@ -22,7 +22,7 @@ import subprocess
 import sys
 import time
 
-from lib.sweep import literal
+from lib.batch.sweep import literal
 
 SBATCH_ARGS_ENV = "SWEEP_SBATCH_ARGS"  # extra sbatch options (partition, account, time, ...)
 THREAD_COLUMNS = ("!OMP_NUM_THREADS", "!THREADS")  # yade-batch's columns for a row's thread count
@@ -107,7 +107,8 @@ def batch_script(tasks, script, logs, yade="yade", threads=1, title=""):
         OpenMP threads of every task of this array.
     """
     q = shlex.quote
-    lines = ["#!/bin/bash", f"# {title}".rstrip(), "# Written by lib.sweep (engine slurm): one array task per table row.",
+    lines = ["#!/bin/bash", f"# {title}".rstrip(),
+             "# Written by lib.batch.sweep (engine slurm): one array task per table row.",
              "set -u", "unset YADE_BATCH  # a plain yade -x run, not a yade-batch job",
              "unset STUDY_SLOTS  # SLURM schedules the tasks, not make study's pool on the submitting machine",
              f"export OMP_NUM_THREADS={int(threads)}",
