@@ -8,7 +8,7 @@ parameters, writes them as a yade-batch table, lets a callback run the table, an
   ``lib/knobs.py``) with units and bounds, the control and observed columns, and the reference curve;
   :func:`reference_file` writes the reference in GrainLearning's format (space-separated, ``# `` header);
 - :func:`callback`: runs GrainLearning's table through the package's own sweep runner
-  (``lib/sweep.py``: one single-thread yade job per row, every row's result checked), the scripts
+  (``lib/batch/sweep.py``: one single-thread yade job per row, every row's result checked), the scripts
   writing their observations with ``observations='grainlearning'`` (``lib/observations.py``), so a
   failed row fails the calibration instead of being read as missing data;
 - :func:`posterior`: the posterior's mean and standard deviation per parameter, and the samples.
@@ -37,7 +37,8 @@ import pandas as pd
 from analysis.io import write_json
 from calibration import loop
 from calibration.track import table4
-from lib import bed_ranges, knobs, observations, sweep
+from lib import bed_ranges, knobs, observations
+from lib.batch import sweep
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -138,7 +139,7 @@ def reference_file(c, folder):
 
 
 def callback(c, resolution, results, jobs=2, extra=()):
-    """GrainLearning's callback: run the iteration's table through ``lib.sweep``; a failed row raises.
+    """GrainLearning's callback: run the iteration's table through ``lib.batch.sweep``; a failed row raises.
 
     Every row runs ``c.script`` with ``resolution``, ``observations='grainlearning'`` and ``obs_dir`` =
     the iteration's folder, so the observation files land where GrainLearning reads them; the runs'

@@ -76,7 +76,8 @@ from analysis import catalogue, layout, residual
 from analysis.figures import loop_figure
 from analysis.io import read_columns, write_csv, write_json
 from analysis.stress_strain import r_squared
-from lib import shoulder, sweep
+from lib import shoulder
+from lib.batch import sweep
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -60,7 +60,7 @@ def test_every_shipped_table_names_only_parameters_of_the_script_the_makefile_ru
 def test_every_command_line_prints_its_help():
     """--help of each entry point and of each analysis subcommand (a stray % in a help text breaks argparse)."""
     modules = ("analysis", "calibration.specimen.calibrate", "calibration.resistance.calibrate", "calibration.loop",
-               "lib.sweep", "lib.bench")
+               "lib.batch.sweep", "lib.batch.bench")
     for module in modules:
         out = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True, cwd=ROOT)
         assert out.returncode == 0 and "usage" in out.stdout, f"{module} --help: {out.stderr[-300:]}"
@@ -102,3 +102,44 @@ def test_the_yade_side_mutation_list_matches_the_code():
         text = open(os.path.join(ROOT, m.path)).read()
         assert text.count(m.old) == 1, (m.name, m.path)
         assert m.old != m.new and all(os.path.exists(os.path.join(ROOT, t.split("::")[0])) for t in m.tests), m.name
+
+
+def _imports_within(folder, package):
+    """{module: modules of ``package`` it imports} for the .py files of ``folder`` (read, not imported)."""
+    import ast
+
+    found = {}
+    for name in sorted(os.listdir(os.path.join(ROOT, folder))):
+        if not name.endswith(".py"):
+            continue
+        tree = ast.parse(open(os.path.join(ROOT, folder, name)).read())
+        targets = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                targets |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                targets |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}
+        found[name[:-3]] = {t.split(".")[len(package.split("."))] for t in targets if t.startswith(package + ".")}
+    return found
+
+
+def test_the_residual_analysis_is_parts_of_at_most_800_lines_without_import_cycles():
+    folder = os.path.join("analysis", "residual")
+    for name in os.listdir(os.path.join(ROOT, folder)):
+        if name.endswith(".py"):
+            n = sum(1 for _ in open(os.path.join(ROOT, folder, name)))
+            assert n <= 800, f"{folder}/{name}: {n} lines"
+    graph = {m: deps - {m} for m, deps in _imports_within(folder, "analysis.residual").items() if m != "__init__"}
+    done = set()
+    while graph.keys() - done:  # take the parts whose imports are all taken; a cycle leaves some forever
+        ready = {m for m in graph.keys() - done if graph[m] <= done}
+        assert ready, f"import cycle among {sorted(graph.keys() - done)}"
+        done |= ready
+
+
+def test_the_model_builders_of_lib_never_import_the_batch_machinery():
+    """lib/ holds the model builders, lib/batch/ the machinery that starts and checks many runs: the machinery
+    may use the builders, a builder never the machinery (the yade scripts use both)."""
+    offenders = {m: deps for m, deps in _imports_within("lib", "lib").items() if "batch" in deps}
+    assert not offenders, f"lib/ modules importing lib.batch: {sorted(offenders)}"
+    assert os.path.isfile(os.path.join(ROOT, "lib", "batch", "__init__.py"))

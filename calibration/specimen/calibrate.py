@@ -30,7 +30,8 @@ import time
 
 from analysis import io, layout, stress_strain
 from calibration.specimen import lab_curve
-from lib import knobs, sweep
+from lib import knobs
+from lib.batch import sweep
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
@@ -50,7 +51,7 @@ def lab_targets():
 def run_batch(cal, seeds, resolution, results, tag, engine="local"):
     """Run one specimen per seed with calibration values ``cal`` through the sweep runner; return their summaries.
 
-    The same runner as every make target (lib/sweep.py): ``engine`` is ``local``
+    The same runner as every make target (lib/batch/sweep.py): ``engine`` is ``local``
     (yade-batch here) or ``slurm`` (a job array), with the same check of every row.
     """
     with tempfile.TemporaryDirectory() as work:
