@@ -154,7 +154,7 @@ class RunFolder:
         self.write_json(layout.PARAMS_FILE, data)
 
     def write_summary(self, data):
-        """The run's figures: ``summary.json`` (what lib/sweep reads to call a row done)."""
+        """The run's figures: ``summary.json`` (what lib/batch/sweep reads to call a row done)."""
         self.write_json(layout.SUMMARY_FILE, data)
 
     def write_series(self, frame):

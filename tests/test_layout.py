@@ -143,3 +143,31 @@ def test_the_model_builders_of_lib_never_import_the_batch_machinery():
     offenders = {m: deps for m, deps in _imports_within("lib", "lib").items() if "batch" in deps}
     assert not offenders, f"lib/ modules importing lib.batch: {sorted(offenders)}"
     assert os.path.isfile(os.path.join(ROOT, "lib", "batch", "__init__.py"))
+
+
+SCRIPT_PATH_LINE = "sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0]))))"
+
+
+def test_only_the_yade_scripts_put_the_repository_on_sys_path_each_with_the_same_one_line():
+    # yade -n -x puts neither the script's folder nor the working directory on sys.path
+    # (docs/yade-pitfalls.md); the packages run as python3 -m from the repository need no line
+    for name in sorted(os.listdir(os.path.join(ROOT, "yade_scripts"))):
+        if name.endswith(".py"):
+            with open(os.path.join(ROOT, "yade_scripts", name)) as stream:
+                lines = [line.strip() for line in stream if "sys.path.insert" in line]
+            assert lines == [SCRIPT_PATH_LINE], name
+    for package in ("analysis", "calibration", "lib", "loads"):
+        for folder, _, files in os.walk(os.path.join(ROOT, package)):
+            for name in files:
+                if name.endswith(".py"):
+                    with open(os.path.join(folder, name)) as stream:
+                        assert "sys.path.insert" not in stream.read(), os.path.join(folder, name)
+
+
+def test_no_source_file_is_over_800_lines():
+    for package in ("analysis", "calibration", "lib", "loads", "yade_scripts"):
+        for folder, _, files in os.walk(os.path.join(ROOT, package)):
+            for name in files:
+                if name.endswith(".py"):
+                    with open(os.path.join(folder, name)) as stream:
+                        assert sum(1 for _ in stream) <= 800, os.path.join(folder, name)

@@ -27,10 +27,10 @@ import subprocess
 import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # lib/batch/ -> the checkout
-sys.path.insert(0, ROOT)
+from analysis import io
+from lib.batch import sweep
 
-from lib.batch import sweep  # noqa: E402
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # lib/batch/ -> the checkout
 
 
 def yade(script, *args):
@@ -205,9 +205,6 @@ def main(argv=None):
             print(f"[{name}]")
             for key, value in block.items():
                 print(f"  {key:>24}: {value:.4g}" if isinstance(value, float) else f"  {key:>24}: {value}")
-    sys.path.insert(0, ROOT)
-    from analysis import io
-
     io.write_json(os.path.join(results, "bench.json"), figures)
     print(f"wrote {os.path.join(results, 'bench.json')}")
 
