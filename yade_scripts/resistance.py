@@ -287,9 +287,9 @@ summary = {
 with results.RunFolder(p["results_dir"], "resistance", run_name) as out:
     out.write_series(series)
     out.write_params({"parameters": p, "bed_calibration": bed_cal, "asphalt_calibration": asphalt_cal,
-                                   "derived": {**{k: v for k, v in model.items() if k not in ("ids",)},
-                                               "sleeper_length_m": bed.SLEEPER_LENGTH_M},
-                                   "provenance": results.provenance()})
+                      "derived": {**{k: v for k, v in model.items() if k not in ("ids",)},
+                                  "sleeper_length_m": bed.SLEEPER_LENGTH_M},
+                      "provenance": results.provenance()})
     out.write_summary(summary)
     resistance_figure(series, insitu, fit, out.file("resistance.png"), title=f"resistance {run_name}")
     if vtk_dir:

@@ -304,9 +304,9 @@ if p["load"] != "eq2":
 with results.RunFolder(p["results_dir"], p["experiment"], run_name) as out:
     out.write_series(series)
     out.write_params({"parameters": p, "bed_calibration": bed_cal, "asphalt_calibration": asphalt_cal,
-                                   "load_metadata": load_meta,
-                                   "derived": {k: v for k, v in model.items() if k not in ("ids",)},
-                                   "provenance": results.provenance()})
+                      "load_metadata": load_meta,
+                      "derived": {k: v for k, v in model.items() if k not in ("ids",)},
+                      "provenance": results.provenance()})
     out.write_summary(summary)
     track_figure(series, monitors.LAYERS, out.file("track.png"), title=f"{p['experiment']} {run_name}")
     if p["observations"]:  # last in the folder: a failure here leaves no results either
