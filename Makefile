@@ -13,7 +13,7 @@ ENGINE ?= local
 DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-pytest-xdist python3-venv
 RESULTS := results
 
-.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench residual-survey calibrate-bayes gl-venv mutation-yade lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
+.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench residual-survey calibrate-bayes gl-venv mutation mut-venv mutation-yade lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -37,6 +37,7 @@ help:
 	@echo "make calibrate-resistance  recalibrate the ballast contact friction against the in-situ resistance curve"
 	@echo "make calibrate-bayes     GrainLearning calibration of EXPERIMENT (specimen|resistance|track) at RESOLUTION (default): results/calibration/<experiment>/ (GL_SAMPLES, GL_ITERATIONS; makes .venv-gl)"
 	@echo "make residual-survey     how often analysis residual answers right on synthetic records (SURVEY_DRAWS per cell, default 200; results/residual_survey.json)"
+	@echo "make mutation            mutmut over analysis/ loads/ calibration/ against the tests that need no YADE (MUTATE=loads/ for one part; results/mutation.json; makes .venv-mut; hours on one core)"
 	@echo "make mutation-yade       one-line mutations of the YADE-side code against their tests (results/mutation_yade.json; ~6 min)"
 	@echo "make bench               speed figures (printed, and written to results/bench.json; BENCH_PARTS=thickness_sweep runs one part)"
 	@echo "make lab-curve           rebuild the reference curves from the paper's published fits"
@@ -327,6 +328,21 @@ calibrate-bayes: deps gl-venv shipped-beds
 SURVEY_DRAWS ?= 200
 residual-survey: deps
 	$(PY) -m analysis residual-survey --draws $(SURVEY_DRAWS) --jobs $(JOBS) --out $(RESULTS)/residual_survey.json
+
+# mutmut (a pinned 3.x from PyPI, in .venv-mut with the system site packages) over MUTATE (packages or files
+# of analysis/, loads/, calibration/) against the tests that import or run them, -m "not yade", on one core
+# (not in CI): tests/tools/mutation.py runs it in a scratch copy (results/mutation-work) and writes the
+# score per module to results/mutation.json; docs/testing.md gives the measured figures.
+MUT_VENV := .venv-mut
+MUTATE ?= analysis/ loads/ calibration/
+mut-venv: $(MUT_VENV)/.made
+$(MUT_VENV)/.made: tests/tools/mutation-requirements.txt
+	rm -rf $(MUT_VENV)
+	$(PY) -m venv --system-site-packages $(MUT_VENV)
+	$(MUT_VENV)/bin/pip install -q -r tests/tools/mutation-requirements.txt
+	touch $@
+mutation: deps mut-venv
+	$(MUT_VENV)/bin/python tests/tools/mutation.py --paths $(MUTATE) --max-children 1 --out $(RESULTS)/mutation.json
 
 # One-line mutations of the YADE-side code and decision points against the tests that touch them (not in CI;
 # ~6 min on 2 cores): tests/tools/yade_mutations.py, docs/testing.md

@@ -1,0 +1,175 @@
+"""mutmut over analysis/, loads/ and calibration/ against the tests that need no YADE (make mutation).
+
+The run happens in a scratch copy of the checkout (``--work``, default results/mutation-work), so the
+checkout stays clean: mutmut 3 copies the packages into ``<work>/mutants``, mutates the code inside each
+function (mutmut 3 does not mutate module-level constants), records which test calls which function
+(its "stats" pass) and runs each mutant against those tests only, on ``--max-children`` processes.
+The tests given to mutmut are the test files that import or run the packages being mutated, directly or
+through a ``lib`` module that imports them, run with ``-m "not yade"``.
+
+    .venv-mut/bin/python tests/tools/mutation.py [--paths analysis/ loads/ calibration/] [--out FILE]
+
+``--paths`` takes packages (``loads/``) or files (``analysis/stress_strain.py``). The summary
+(results/mutation.json) gives per module killed / survived / timeout / no tests / skipped, the survivors
+judged equivalent (``EQUIVALENT`` below, each with its reason; they leave the denominator), the score
+killed / (mutants - equivalent - skipped - not checked: a run stopped early scores what it checked), and
+the run time. A timeout counts as killed (the mutant made
+the tests hang), as mutmut counts it. docs/testing.md gives the measured figures.
+"""
+import argparse
+import glob
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+PACKAGES = ("analysis", "loads", "calibration")
+# what the tests read besides the packages (copied into the scratch tree as they are)
+ALSO_COPY = ("lib", "yade_scripts", "docs", ".ci", "Makefile", "README.md", "CHANGELOG.md")
+# mutmut's exit codes (mutmut/stats.py) grouped as the summary counts them
+STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no_tests", 33: "no_tests", 34: "skipped",
+          36: "timeout", -24: "timeout", 24: "timeout", 152: "timeout", 255: "timeout", None: "not_checked"}
+
+# Survivors that cannot change any observable behaviour: mutant name -> why. Each was read, not guessed.
+EQUIVALENT = {
+}
+
+
+def _module_of(path):
+    return os.path.splitext(path)[0].replace(os.sep, ".").replace("/", ".")
+
+
+def test_files_for(packages, root=ROOT):
+    """Test files that import or run one of ``packages``, directly or through a lib module that imports it."""
+    pattern = lambda pkgs: re.compile(r"(?m)^\s*(from|import)\s+(%s)\b|[\"']-m[\"'],\s*[\"'](%s)[\"']"
+                                      % ("|".join(pkgs), "|".join(pkgs)))
+    direct = pattern(packages)
+    via_lib = [os.path.splitext(os.path.basename(p))[0] for p in sorted(glob.glob(os.path.join(root, "lib", "*.py")))
+               if direct.search(open(p).read())]
+    lib_use = re.compile(r"(?m)^\s*(from\s+lib\s+import\s+.*\b(%s)\b|(from|import)\s+lib\.(%s)\b)"
+                         % ("|".join(via_lib), "|".join(via_lib))) if via_lib else None
+    out = []
+    for path in sorted(glob.glob(os.path.join(root, "tests", "test_*.py"))):
+        text = open(path).read()
+        if direct.search(text) or (lib_use is not None and lib_use.search(text)):
+            out.append(os.path.relpath(path, root))
+    return out
+
+
+def make_work_tree(work, paths, tests):
+    """The scratch copy mutmut runs in, with its [tool.mutmut] section for these paths and tests."""
+    if os.path.exists(work):
+        shutil.rmtree(work)
+    os.makedirs(work)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".pytest_cache")
+    for name in PACKAGES + ("tests",) + ALSO_COPY:
+        src = os.path.join(ROOT, name)
+        if os.path.isdir(src):
+            shutil.copytree(src, os.path.join(work, name), ignore=ignore)
+        elif os.path.exists(src):
+            shutil.copy2(src, os.path.join(work, name))
+    only = [p.rstrip("/") + "/*" if os.path.isdir(os.path.join(ROOT, p)) else p for p in paths]
+    config = open(os.path.join(ROOT, "pyproject.toml")).read() + "\n[tool.mutmut]\n" + "\n".join([
+        f"source_paths = {json.dumps(list(PACKAGES))}",
+        f"only_mutate = {json.dumps(only)}",
+        f"also_copy = {json.dumps([n for n in ALSO_COPY if os.path.exists(os.path.join(work, n))])}",
+        f"pytest_add_cli_args_test_selection = {json.dumps(['-m', 'not yade', *tests])}",
+        'pytest_add_cli_args = ["-p", "no:cacheprovider", "-p", "no:xdist"]',
+    ]) + "\n"
+    with open(os.path.join(work, "pyproject.toml"), "w") as stream:
+        stream.write(config)
+
+
+def summarize(work, paths, seconds, tests, command):
+    """Counts per module from mutmut's per-file records (<work>/mutants/<file>.meta)."""
+    modules, survivors = {}, []
+    for pkg in PACKAGES:
+        for meta in sorted(glob.glob(os.path.join(work, "mutants", pkg, "**", "*.py.meta"), recursive=True)):
+            rel = os.path.relpath(meta, os.path.join(work, "mutants"))[:-len(".meta")]
+            if not any(rel == p or rel.startswith(p.rstrip("/") + "/") for p in paths):
+                continue
+            codes = json.load(open(meta))["exit_code_by_key"]
+            if not codes:
+                continue
+            counts = dict.fromkeys(("mutants", "killed", "timeout", "survived", "equivalent", "no_tests",
+                                    "skipped", "not_checked", "other"), 0)
+            for name, code in sorted(codes.items()):
+                status = STATUS.get(code, "other")
+                counts["mutants"] += 1
+                if status == "survived" and name in EQUIVALENT:
+                    status = "equivalent"
+                counts[status] += 1
+                if status in ("survived", "no_tests"):
+                    survivors.append({"mutant": name, "status": status})
+            counts["score"] = _score(counts)
+            modules[_module_of(rel)] = counts
+    total = {k: sum(m[k] for m in modules.values()) for k in next(iter(modules.values()), {}) if k != "score"}
+    total["score"] = _score(total) if total else None
+    return {"tool": f"mutmut {_mutmut_version()}", "command": command, "paths": paths, "tests": tests,
+            "run_time_s": None if seconds is None else round(seconds, 1), "modules": modules, "total": total,
+            "equivalent": {k: v for k, v in EQUIVALENT.items()
+                           if any(k.startswith(_module_of(p.rstrip("/")) + ".") for p in paths)},
+            "survivors": survivors,
+            "score_rule": "(killed + timeout) / (mutants - equivalent - skipped - not checked); 'no tests' and "
+                          "survivors count against it"}
+
+
+def _score(c):
+    den = c["mutants"] - c["equivalent"] - c["skipped"] - c["not_checked"]
+    return round((c["killed"] + c["timeout"]) / den, 4) if den else None
+
+
+def _mutmut_version():
+    from importlib.metadata import version
+    return version("mutmut")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--paths", nargs="+", default=[p + "/" for p in PACKAGES],
+                        help="packages (loads/) or files (analysis/io.py) to mutate")
+    parser.add_argument("--out", default=os.path.join(ROOT, "results", "mutation.json"))
+    parser.add_argument("--work", default=os.path.join(ROOT, "results", "mutation-work"))
+    parser.add_argument("--max-children", type=int, default=1)
+    parser.add_argument("--keep", action="store_true", help="reuse the scratch tree and mutmut's results so far")
+    parser.add_argument("--summary-only", action="store_true", help="summarize the scratch tree's results")
+    args = parser.parse_args(argv)
+    paths = [os.path.normpath(p) + ("/" if p.endswith("/") else "") for p in args.paths]
+    for p in paths:
+        if not os.path.exists(os.path.join(ROOT, p)) or p.split("/")[0] not in PACKAGES:
+            parser.error(f"{p}: not a package or file under {', '.join(PACKAGES)}")
+    packages = sorted({p.split("/")[0] for p in paths})
+    tests = test_files_for(packages)
+    mutmut = os.path.join(os.path.dirname(sys.executable), "mutmut")
+    command = f"{mutmut} run --max-children {args.max_children}"
+    start = time.monotonic()
+    if not args.summary_only:
+        if not (args.keep and os.path.isdir(args.work)):
+            make_work_tree(args.work, paths, tests)
+        print(f"mutating {' '.join(paths)} against {len(tests)} test files (in {args.work})", flush=True)
+        rc = subprocess.run(command.split(), cwd=args.work).returncode
+        if rc != 0:
+            print(f"mutmut exited {rc}", file=sys.stderr)
+            return rc
+    summary = summarize(args.work, paths, None if args.summary_only else time.monotonic() - start, tests, command)
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with open(args.out, "w") as stream:
+        json.dump(summary, stream, indent=1)
+    print(f"{'module':34s} {'mutants':>7s} {'killed':>6s} {'timeout':>7s} {'surv':>5s} {'equiv':>5s} "
+          f"{'notest':>6s} {'unrun':>6s} {'score':>6s}")
+    for name, c in list(summary["modules"].items()) + [("total", summary["total"])]:
+        score = "-" if c.get("score") is None else f"{100 * c['score']:.1f}%"
+        print(f"{name:34s} {c['mutants']:7d} {c['killed']:6d} {c['timeout']:7d} {c['survived']:5d} "
+              f"{c['equivalent']:5d} {c['no_tests']:6d} {c['not_checked']:6d} {score:>6s}")
+    if summary["run_time_s"] is not None:
+        print(f"run time {summary['run_time_s']:.0f} s")
+    print(f"summary: {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
