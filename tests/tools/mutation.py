@@ -151,7 +151,9 @@ def main(argv=None):
         if not (args.keep and os.path.isdir(args.work)):
             make_work_tree(args.work, paths, tests)
         print(f"mutating {' '.join(paths)} against {len(tests)} test files (in {args.work})", flush=True)
-        rc = subprocess.run(command.split(), cwd=args.work).returncode
+        # one core means one thread too: numpy's BLAS would otherwise spread each mutant's tests over all cores
+        env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+        rc = subprocess.run(command.split(), cwd=args.work, env=env).returncode
         if rc != 0:
             print(f"mutmut exited {rc}", file=sys.stderr)
             return rc
