@@ -10,7 +10,7 @@ YADE := yade -n -x
 JOBS ?= 2
 # Where the sweeps run: local (yade-batch here) or slurm (a SLURM job array per table; docs/cluster.md).
 ENGINE ?= local
-DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-pytest-xdist python3-venv
+DEBS := yade python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-pytest-xdist python3-venv python3-hypothesis
 RESULTS := results
 
 .PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench residual-survey calibrate-bayes gl-venv mutation mut-venv mutation-yade lab-curve loads smoke-bed-fixture shipped-beds study-beds clean

@@ -1,0 +1,425 @@
+"""The load layer's contracts that the mutation run (make mutation, docs/testing.md) found unchecked.
+
+Each test states a behaviour of loads/ from its docstring or its physics and builds its expectation from
+the definition, not from a run: the spectrum's resampling of a non-uniform record, the check summary and
+its warnings at their edges, the data command's reproducible headers, the irregularity's cosine sum.
+"""
+import json
+import os
+import sys
+
+import numpy as np
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, REPO)
+
+from loads import cli  # noqa: E402
+from loads.eq2 import eq2_history  # noqa: E402
+from loads.fileformat import LoadFileError, LoadHistory, read_load_history  # noqa: E402
+from loads.irregularity import LOW_DISTURBANCE, irregularity_lines, synthesize_irregularity  # noqa: E402
+from loads.spectrum import spectral_peaks, uniform_samples, welch_psd  # noqa: E402
+from loads.synth import eisenmann_dynamic_factor, eisenmann_speed_factor  # noqa: E402
+
+
+def _jittered(t0=0.25, fs=1000.0, n=400, jitter=0.2, slope=3.0, offset=-7.0):
+    """A linear force on a non-uniform grid (steps of 1/fs, each moved by up to +-jitter of a step)."""
+    rng = np.random.default_rng(11)
+    t = t0 + (np.arange(n) + rng.uniform(-jitter, jitter, n) * (np.arange(n) % 2)) / fs
+    return LoadHistory(t, offset + slope * t, {})
+
+
+# ----------------------------------------------------------------- spectrum
+
+def test_a_uniform_record_is_its_own_samples():
+    h = eq2_history(duration_s=0.2, sample_rate_Hz=2000.0)
+    force, fs, resampled = uniform_samples(h)
+    assert resampled is False and force is h.force_kN and fs == h.sample_rate_Hz
+
+
+def test_a_non_uniform_record_is_resampled_linearly_onto_its_median_step_from_its_first_time():
+    h = _jittered()
+    assert not h.is_uniform()
+    force, fs, resampled = uniform_samples(h)
+    assert resampled is True and fs == h.sample_rate_Hz
+    grid = h.time_s[0] + np.arange(int(np.floor(h.duration_s * fs)) + 1) / fs
+    assert len(force) == len(grid) and grid[-1] <= h.time_s[-1] < grid[-1] + 1 / fs
+    np.testing.assert_allclose(force, -7.0 + 3.0 * grid, rtol=0, atol=1e-12)   # interpolation of a line is exact
+
+
+def test_a_step_off_by_a_thousandth_is_not_uniform_and_one_off_by_a_millionth_of_that_is():
+    fs, n = 1000.0, 50
+    steps = np.full(n - 1, 1 / fs)
+    steps[7] *= 1 + 1e-3
+    assert not LoadHistory(np.concatenate([[0], np.cumsum(steps)]), np.zeros(n)).is_uniform()
+    steps[7] = (1 / fs) * (1 + 1e-9)
+    assert LoadHistory(np.concatenate([[0], np.cumsum(steps)]), np.zeros(n)).is_uniform()
+    _, _, resampled = uniform_samples(LoadHistory(np.concatenate([[0], np.cumsum(steps)]), np.zeros(n)))
+    assert resampled is False
+
+
+@pytest.mark.parametrize("resolution", [0.5, 2.0])
+def test_welch_frequencies_are_spaced_by_the_asked_resolution(resolution):
+    h = eq2_history(duration_s=4.0, sample_rate_Hz=1000.0)
+    f, _ = welch_psd(h, resolution_Hz=resolution)
+    assert f[1] - f[0] == pytest.approx(resolution)
+    f_default, _ = welch_psd(h)
+    assert f_default[1] - f_default[0] == pytest.approx(0.5)        # the documented default
+
+
+def test_a_welch_segment_is_never_shorter_than_8_samples():
+    h = eq2_history(duration_s=0.1, sample_rate_Hz=1000.0)          # 101 samples
+    f, _ = welch_psd(h, resolution_Hz=500.0)                         # asks for 2-sample segments
+    assert f[1] - f[0] == pytest.approx(1000.0 / 8)
+
+
+def test_spectral_peaks_ignore_a_peak_below_fmin_and_keep_it_above():
+    fs, n = 1000.0, 8000
+    t = np.arange(n) / fs
+    h = LoadHistory(t, -50 + 10 * np.sin(2 * np.pi * 12.0 * t) + 3 * np.sin(2 * np.pi * 40.0 * t), {})
+    freqs = [p["frequency_Hz"] for p in spectral_peaks(h)]
+    assert freqs[:2] == pytest.approx([12.0, 40.0], abs=0.5)
+    assert [p["frequency_Hz"] for p in spectral_peaks(h, fmin_Hz=20.0)][0] == pytest.approx(40.0, abs=0.5)
+    assert [p["frequency_Hz"] for p in spectral_peaks(h, resolution_Hz=2.0)][0] == pytest.approx(12.0, abs=2.0)
+    f, _ = welch_psd(h, resolution_Hz=2.0)
+    assert f[1] - f[0] == pytest.approx(2.0)
+
+
+# ----------------------------------------------------------------- check summary
+
+def test_the_check_summary_reports_the_records_own_extremes_and_says_what_the_data_are():
+    h = eq2_history(duration_s=0.3, sample_rate_Hz=1000.0)
+    h.metadata["data_kind"] = "measured"
+    h.metadata["source"] = "a logger"
+    s = cli.check_summary("x.txt", h)
+    i = int(np.argmin(h.force_kN))
+    assert s["file"] == "x.txt" and s["data_kind"] == "measured" and s["source"] == "a logger"
+    assert s["samples"] == len(h.force_kN) and s["duration_s"] == h.duration_s
+    assert s["sample_rate_Hz"] == h.sample_rate_Hz
+    assert s["peak_force_kN"] == h.force_kN[i] and s["peak_time_s"] == h.time_s[i]
+    assert s["max_force_kN"] == h.force_kN.max() and s["mean_force_kN"] == h.force_kN.mean()
+    assert s["spectral_peaks"] == spectral_peaks(h)
+    assert s["warnings"] == []
+    json.dumps(s)                                                   # plain Python values
+
+
+def test_the_check_summary_says_unknown_for_a_file_that_does_not_say():
+    s = cli.check_summary("x.txt", LoadHistory([0.0, 1.0], [-1.0, -2.0], {}))
+    assert s["data_kind"] == "unknown" and s["source"] == "unknown"
+
+
+def _warnings(force, metadata=None, time=None):
+    time = np.arange(len(force)) / 100.0 if time is None else time
+    return cli.check_summary("x.txt", LoadHistory(time, np.asarray(force, float), metadata or {}))["warnings"]
+
+
+def test_a_positive_mean_is_warned_about_and_a_zero_mean_is_not():
+    assert _warnings([-1.0, 1.0, -1.0, 1.0]) == []
+    [w] = _warnings([-1.0, 1.0, -1.0, 3.0])                        # mean 0.5 kN up
+    assert w.startswith("mean force is positive (upward)") and w.endswith("'# force_sign: downward_positive'")
+
+
+def test_synthesized_data_and_resampling_are_warned_about():
+    [w] = _warnings([-1.0, -2.0, -1.0], {"data_kind": "synthesized", "source": "a model"})
+    assert w.startswith("SYNTHESIZED data")
+    assert _warnings([-1.0, -2.0, -1.0], {"data_kind": "measured"}) == []
+    h = _jittered(offset=-100.0)
+    [w] = cli.check_summary("x.txt", h)["warnings"]
+    assert w.startswith("non-uniform sampling")
+
+
+def test_check_prints_the_summary_and_eq2_writes_what_it_was_asked(tmp_path, capsys):
+    out = tmp_path / "eq2.txt"
+    assert cli.main(["eq2", "--out", str(out), "--f0-kN", "30", "--frequency-Hz", "5", "--duration", "0.4",
+                     "--sample-rate", "1000"]) == 0
+    assert capsys.readouterr().out.startswith(f"wrote {out}: 401 samples")
+    h = read_load_history(out)
+    assert h.force_kN.min() == pytest.approx(-60.0) and h.sample_rate_Hz == pytest.approx(1000.0)
+    assert float(h.metadata["F0_kN"]) == 30.0 and float(h.metadata["frequency_Hz"]) == 5.0
+    assert h.metadata["generated_by"].startswith("/usr/bin/python3 -m loads eq2 --out")
+    assert cli.main(["check", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith(f"{out}: OK") and "-60.0000 kN" in text
+
+
+# ----------------------------------------------------------------- command line
+
+def test_the_data_command_writes_each_speed_with_a_header_that_rebuilds_it(tmp_path, capsys):
+    assert cli.main(["data", "--out-dir", str(tmp_path), "--duration", "0.2", "--sample-rate", "1000",
+                     "--seed", "7"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f"vertical_load_{v}kmh.txt" for v in cli.DATA_SPEEDS_KMH)
+    printed = capsys.readouterr().out.splitlines()
+    assert len(printed) == len(cli.DATA_SPEEDS_KMH) and all(line.startswith("wrote ") for line in printed)
+    for speed in cli.DATA_SPEEDS_KMH:
+        path = tmp_path / f"vertical_load_{speed}kmh.txt"
+        h = read_load_history(path)
+        assert float(h.metadata["speed_kmh"]) == speed and h.metadata["seed"] == "7"
+        assert h.duration_s == pytest.approx(0.2) and h.sample_rate_Hz == pytest.approx(1000.0)
+        command = h.metadata["generated_by"].split("same as: /usr/bin/python3 -m loads ")[1].rstrip(")").split()
+        assert command[:3] == ["synth", "--speed", str(speed)]
+        again = tmp_path / "again" / path.name
+        command[command.index("--out") + 1] = str(again)
+        assert cli.main(command) == 0
+        np.testing.assert_array_equal(read_load_history(again).force_kN, h.force_kN)
+
+
+def test_the_data_command_names_a_path_inside_the_checkout_relative_to_it(tmp_path, monkeypatch, capsys):
+    inside = os.path.join(cli.REPO_DIR, "results", "loads-data-test")
+    written = {}
+    monkeypatch.setattr(cli, "write_load_history", lambda path, h: written.setdefault(path, h))
+    monkeypatch.setattr(cli.os.path, "getsize", lambda path: 0)
+    assert cli.main(["data", "--out-dir", inside, "--duration", "0.05", "--sample-rate", "1000"]) == 0
+    for path, h in written.items():
+        assert f"--out {os.path.join('results', 'loads-data-test', os.path.basename(path))} " in h.metadata["generated_by"]
+    assert not os.path.exists(inside)
+
+
+@pytest.mark.parametrize("delta, ok", [("0", True), ("0.2", True), ("-0.01", False), ("nan", False), ("inf", False)])
+def test_the_eisenmann_delta_is_refused_below_zero_and_not_finite(tmp_path, delta, ok, capsys):
+    out = tmp_path / "s.txt"
+    argv = ["synth", "--speed", "80", "--duration", "0.05", "--sample-rate", "1000", "--delta", delta,
+            "--out", str(out)]
+    if ok:
+        assert cli.main(argv) == 0 and out.exists()
+    else:
+        with pytest.raises(SystemExit) as info:
+            cli.main(argv)
+        assert info.value.code == 2 and "non-negative" in capsys.readouterr().err and not out.exists()
+
+
+def test_a_load_file_error_names_the_file_alone_when_no_line_is_to_blame():
+    assert str(LoadFileError("a.txt", None, "no such file")) == "a.txt: no such file"
+    assert str(LoadFileError("a.txt", 3, "bad")) == "a.txt:3: bad"
+
+
+# ----------------------------------------------------------------- irregularity, Eisenmann
+
+def test_the_synthesized_profile_is_the_sum_of_its_cosines():
+    k, omega, amplitude, phase, _ = irregularity_lines(LOW_DISTURBANCE, seed=5)
+    x, r = synthesize_irregularity(LOW_DISTURBANCE, seed=5, max_step_m=0.5)
+    assert np.max(np.diff(x)) <= 0.5
+    for i in (0, 1234, len(x) // 2, len(x) - 3):
+        assert r[i] == pytest.approx(np.sum(amplitude * np.cos(omega * x[i] + phase)), rel=1e-9, abs=1e-15)
+
+
+def test_the_profiles_defaults_are_seed_0_and_a_5_cm_grid():
+    x, r = synthesize_irregularity()
+    x0, r0 = synthesize_irregularity(LOW_DISTURBANCE, seed=0, max_step_m=0.05)
+    np.testing.assert_array_equal(r, r0)
+    assert np.max(np.diff(x)) <= 0.05 < 2 * np.max(np.diff(x))
+
+
+@pytest.mark.parametrize("speed", [40.0, 120.0])
+def test_the_dynamic_factors_defaults_are_very_good_track_at_three_sigma(speed):
+    assert eisenmann_dynamic_factor(speed) == pytest.approx(1 + 3 * 0.1 * eisenmann_speed_factor(speed))
+
+
+# ----------------------------------------------------------------- Eq. 2's record and its checks
+
+def test_eq2s_record_names_its_model_and_parameters():
+    h = eq2_history(duration_s=0.1, sample_rate_Hz=1000.0, f0_kN=25.0, frequency_Hz=20.0)
+    assert h.metadata["model"] == "eq2_sinusoid" and h.metadata["source"].startswith("paper Eq. 2 (Sec. 3.1)")
+    assert float(h.metadata["F0_kN"]) == 25.0 and float(h.metadata["frequency_Hz"]) == 20.0
+    assert h.force_kN.min() == pytest.approx(-50.0)
+
+
+@pytest.mark.parametrize("name", ["duration_s", "sample_rate_Hz", "f0_kN", "frequency_Hz"])
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf")])
+def test_eq2_refuses_a_parameter_that_is_not_a_positive_number_and_names_it(name, value):
+    kwargs = {"duration_s": 0.1, "sample_rate_Hz": 1000.0, "f0_kN": 60.0, "frequency_Hz": 10.0, name: value}
+    with pytest.raises(ValueError, match=rf"^{name} must be a positive number, got"):
+        eq2_history(**kwargs)
+
+
+# ----------------------------------------------------------------- peak picking on a PSD of known shape
+
+def _peaks_of(monkeypatch, psd, df=0.5, **kwargs):
+    """spectral_peaks on a PSD given bin by bin (Welch's grid: 0, df, 2 df, ...)."""
+    from loads import spectrum
+    f = np.arange(len(psd)) * df
+    asked = []
+    monkeypatch.setattr(spectrum, "welch_psd", lambda h, res: asked.append(res) or (f, np.asarray(psd, float)))
+    peaks = spectrum.spectral_peaks(None, **kwargs)
+    return [p["frequency_Hz"] for p in peaks], asked
+
+
+def test_a_peak_a_factor_2_above_its_surroundings_is_reported_and_one_below_is_not(monkeypatch):
+    base = 1e-4                                              # PSD well below 1 kN^2/Hz
+    psd = np.full(60, base)
+    psd[20] = base * 10 ** 0.35                              # prominence 0.35 decade > 0.3
+    psd[40] = base * 10 ** 0.25                              # 0.25 decade < 0.3
+    freqs, asked = _peaks_of(monkeypatch, psd, df=0.5, resolution_Hz=0.25)
+    assert freqs == [10.0] and asked == [0.25]
+
+
+def test_peaks_from_twice_the_resolution_up_are_kept_and_a_negligible_one_is_not(monkeypatch):
+    psd = np.full(40, 1.0)
+    psd[1] = psd[2] = 0.0
+    psd[1], psd[3] = 100.0, 50.0                             # bin 1 (below 2 df) and bin 3
+    psd[6] = 1e3
+    psd[9] = 1e-10                                            # a dip, then a prominent but negligible bump:
+    psd[10:13] = [1e-12, 1e-8, 1e-12]                        # 1e-11 of the highest, under min_relative_psd
+    freqs, _ = _peaks_of(monkeypatch, psd, df=0.5)
+    assert freqs == [3.0, 1.5]                               # 6 * 0.5 and 3 * 0.5; the bin at 0.5 Hz is below 2 df
+    psd2 = np.full(40, 1.0)
+    psd2[2] = 100.0                                          # exactly at 2 df: kept
+    assert _peaks_of(monkeypatch, psd2, df=0.5)[0] == [1.0]
+
+
+def test_at_most_n_peaks_highest_first(monkeypatch):
+    psd = np.full(100, 1.0)
+    heights = [10, 80, 20, 70, 30, 60, 40, 50]
+    for i, height in enumerate(heights):
+        psd[10 + 10 * i] = height
+    freqs, _ = _peaks_of(monkeypatch, psd, df=1.0)
+    assert freqs == [20.0, 40.0, 60.0, 80.0, 70.0, 50.0]   # the 6 highest (the default), highest first
+    assert _peaks_of(monkeypatch, psd, df=1.0, n_peaks=2)[0] == [20.0, 40.0]
+
+
+# ----------------------------------------------------------------- check's text report
+
+def test_checks_text_report_says_what_its_json_says(tmp_path, capsys):
+    path = tmp_path / "one_column.txt"
+    t = np.arange(4001) / 1000.0
+    h = LoadHistory(t, -50 + 10 * np.sin(2 * np.pi * 12.0 * t) + 3 * np.sin(2 * np.pi * 40.0 * t), {})
+    path.write_text("force_kN\n" + "\n".join(repr(v) for v in h.force_kN) + "\n")
+    assert cli.main(["check", str(path), "--sample-rate", "1000", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert cli.main(["check", str(path), "--sample-rate", "1000"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == f"{path}: OK"
+    said = {}
+    for line in lines[1:]:
+        label, _, value = line.strip().partition(": ")
+        said.setdefault(label, []).append(value)
+    assert set(said) == {"data_kind", "source", "samples", "duration", "sample rate", "peak force", "max force",
+                         "mean force", "spectral peaks"}
+    assert said["data_kind"] == [summary["data_kind"]] and said["source"] == [summary["source"]]
+    assert said["samples"] == [str(summary["samples"])]
+    assert float(said["duration"][0].removesuffix(" s")) == pytest.approx(summary["duration_s"])
+    assert float(said["sample rate"][0].removesuffix(" Hz")) == pytest.approx(summary["sample_rate_Hz"])
+    force, _, at = said["peak force"][0].partition(" kN at t = ")
+    assert float(force) == pytest.approx(summary["peak_force_kN"], abs=1e-4)
+    assert float(at.split(" s ")[0]) == pytest.approx(summary["peak_time_s"], abs=1e-4)
+    assert at.endswith("(most negative = largest downward load)")
+    assert float(said["max force"][0].removesuffix(" kN")) == pytest.approx(summary["max_force_kN"], abs=1e-4)
+    assert float(said["mean force"][0].removesuffix(" kN")) == pytest.approx(summary["mean_force_kN"], abs=1e-4)
+    shown = said["spectral peaks"][0].split(", ")
+    assert len(shown) == len(summary["spectral_peaks"]) >= 2
+    for text, peak in zip(shown, summary["spectral_peaks"]):
+        assert float(text.split(" Hz")[0]) == pytest.approx(peak["frequency_Hz"], abs=0.005)
+    h.metadata.update({"data_kind": "synthesized", "source": "a model"})
+    from loads.fileformat import write_load_history
+    write_load_history(tmp_path / "s.txt", h)
+    assert cli.main(["check", str(tmp_path / "s.txt")]) == 0
+    assert "  " + " " * 12 + "note: SYNTHESIZED data" in capsys.readouterr().out
+
+
+# ----------------------------------------------------------------- synth and plot commands
+
+def test_synth_passes_every_option_to_the_synthesizer(tmp_path, capsys):
+    from loads.synth import synthesize_sleeper_load
+    out = tmp_path / "s.txt"
+    assert cli.main(["synth", "--speed", "100", "--out", str(out), "--seed", "5", "--duration", "0.3",
+                     "--sample-rate", "800", "--train", "freight", "--delta", "0.2", "--scaling", "physical",
+                     "--no-sleeper-passing"]) == 0
+    assert capsys.readouterr().out.startswith(f"wrote {out}: 241 samples, peak ")
+    got = read_load_history(out)
+    want = synthesize_sleeper_load(100.0, duration_s=0.3, sample_rate_Hz=800.0, train="freight", seed=5,
+                                   include_sleeper_passing=False, delta=0.2, scaling="physical")
+    np.testing.assert_array_equal(got.force_kN, want.force_kN)
+    assert got.metadata["generated_by"].startswith("/usr/bin/python3 -m loads synth --speed 100")
+    out2 = tmp_path / "s2.txt"
+    assert cli.main(["synth", "--speed", "100", "--out", str(out2), "--duration", "0.3", "--sample-rate", "800",
+                     "--no-irregularity"]) == 0
+    want2 = synthesize_sleeper_load(100.0, duration_s=0.3, sample_rate_Hz=800.0, include_irregularity=False)
+    np.testing.assert_array_equal(read_load_history(out2).force_kN, want2.force_kN)
+
+
+def test_a_speed_of_zero_is_refused(tmp_path, capsys):
+    with pytest.raises(SystemExit) as info:
+        cli.main(["synth", "--speed", "0", "--out", str(tmp_path / "s.txt")])
+    assert info.value.code == 2 and "positive" in capsys.readouterr().err
+
+
+def test_the_plot_shows_the_record_and_its_spectrum_labelled(tmp_path, monkeypatch, capsys):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+    from loads.fileformat import write_load_history
+    h = eq2_history(duration_s=0.5, sample_rate_Hz=1000.0)
+    path = tmp_path / "eq2.txt"
+    write_load_history(path, h)
+    saved = []
+    real_savefig = Figure.savefig
+    monkeypatch.setattr(Figure, "savefig", lambda fig, fname, **kw: saved.append((fig, kw)) or real_savefig(fig, fname, **kw))
+    out = tmp_path / "eq2.svg"
+    assert cli.main(["plot", str(path), "--out", str(out)]) == 0
+    assert capsys.readouterr().out == f"wrote {out}\n"
+    [(fig, kw)] = saved
+    assert kw["format"] == "svg" and out.read_text().lstrip().startswith("<?xml")
+    ax_t, ax_f = fig.axes
+    [line_t] = ax_t.get_lines()
+    np.testing.assert_array_equal(line_t.get_xdata(), h.time_s)
+    np.testing.assert_array_equal(line_t.get_ydata(), h.force_kN)
+    assert ax_t.get_xlabel() == "time (s)" and ax_t.get_ylabel() == "force on sleeper (kN, up +)"
+    assert ax_t.get_title() == "eq2.txt [SYNTHESIZED]"
+    f, p = welch_psd(h)
+    [line_f] = ax_f.get_lines()
+    np.testing.assert_array_equal(line_f.get_xdata(), f[1:])
+    np.testing.assert_array_equal(line_f.get_ydata(), p[1:])
+    assert ax_f.get_yscale() == "log" and ax_f.get_xlabel() == "frequency (Hz)" and ax_f.get_ylabel() == "PSD (kN$^2$/Hz)"
+    assert ax_f.get_xlim() == (0.0, min(f[-1], 200.0))
+    assert plt.get_fignums() == []                                   # the command leaves no figure open
+
+
+def test_the_plot_of_a_record_that_does_not_say_its_kind_is_titled_unknown_and_its_axis_stops_at_200_hz(
+        tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+    path = tmp_path / "m.txt"
+    t = np.arange(3001) / 3000.0
+    path.write_text("time_s force_kN\n" + "\n".join(f"{a!r} {-50 + np.sin(30 * a)!r}" for a in t) + "\n")
+    saved = []
+    monkeypatch.setattr(Figure, "savefig", lambda fig, fname, **kw: saved.append(fig))
+    assert cli.main(["plot", str(path), "--out", str(tmp_path / "m.png")]) == 0
+    ax_t, ax_f = saved[0].axes
+    assert ax_t.get_title() == "m.txt [UNKNOWN]" and ax_f.get_xlim() == (0.0, 200.0)
+
+
+def test_a_plot_to_an_image_type_matplotlib_cannot_write_is_refused_naming_it(tmp_path, capsys):
+    from loads.fileformat import write_load_history
+    path = tmp_path / "eq2.txt"
+    write_load_history(path, eq2_history(duration_s=0.1, sample_rate_Hz=1000.0))
+    for name in ("plot.XPS", "plot.docx"):
+        assert cli.main(["plot", str(path), "--out", str(tmp_path / name)]) == 2
+        ext = name.rsplit(".", 1)[1].lower()
+        assert f"unsupported image type {ext!r}" in capsys.readouterr().err
+        assert not (tmp_path / name).exists()
+
+
+@pytest.mark.parametrize("argv", [[], ["synth", "--speed", "80", "--out", "x.txt", "--train", "tram"],
+                                  ["synth", "--speed", "80", "--out", "x.txt", "--scaling", "loud"],
+                                  ["synth", "--out", "x.txt"], ["eq2"], ["data", "--seed", "one"]])
+def test_the_command_line_refuses_a_missing_command_choice_or_required_option(argv, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as info:
+        cli.main(argv)
+    assert info.value.code == 2 and "usage: python3 -m loads" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("train, scaling", [("freight", "eisenmann"), ("passenger", "physical")])
+def test_each_listed_train_and_scaling_is_accepted(train, scaling, tmp_path):
+    out = tmp_path / "s.txt"
+    assert cli.main(["synth", "--speed", "80", "--out", str(out), "--duration", "0.05", "--sample-rate", "1000",
+                     "--train", train, "--scaling", scaling]) == 0
+    assert read_load_history(out).metadata["irregularity_force_scaling"] == scaling
+
+
+def test_eq2_computes_in_double_precision_whatever_the_times_type():
+    from loads.eq2 import eq2_force_kN
+    t32 = np.linspace(0, 0.1, 7, dtype=np.float32)
+    f = eq2_force_kN(t32)
+    assert f.dtype == np.float64
+    np.testing.assert_array_equal(f, eq2_force_kN(t32.astype(np.float64)))
