@@ -423,3 +423,19 @@ def test_eq2_computes_in_double_precision_whatever_the_times_type():
     f = eq2_force_kN(t32)
     assert f.dtype == np.float64
     np.testing.assert_array_equal(f, eq2_force_kN(t32.astype(np.float64)))
+
+
+@pytest.mark.parametrize("stated", ["1000", "1000 Hz", "1000Hz", "1000 hz", "1e3"])
+def test_a_header_sample_rate_may_carry_its_unit(tmp_path, stated):
+    path = tmp_path / "m.txt"
+    path.write_text(f"# force_unit: kN\n# sample_rate_Hz: {stated}\n-1\n-2\n-1.5\n")
+    h = read_load_history(path)
+    np.testing.assert_allclose(h.time_s, [0.0, 0.001, 0.002])
+
+
+@pytest.mark.parametrize("stated", ["1000 kHz", "0 Hz", "-5", "fast"])
+def test_a_header_sample_rate_that_is_not_a_positive_number_in_hz_is_refused_at_its_line(tmp_path, stated):
+    path = tmp_path / "m.txt"
+    path.write_text(f"# force_unit: kN\n# sample_rate_Hz: {stated}\n-1\n-2\n-1.5\n")
+    with pytest.raises(LoadFileError, match=rf"m.txt:2: sample_rate_Hz '{stated}' is not a positive number"):
+        read_load_history(path)
