@@ -8,6 +8,7 @@ The tests given to mutmut are the test files that import or run the packages bei
 through a ``lib`` module that imports them, run with ``-m "not yade"``.
 
     .venv-mut/bin/python tests/tools/mutation.py [--paths analysis/ loads/ calibration/] [--out FILE]
+    .venv-mut/bin/python tests/tools/mutation.py --paths loads/ --rerun-survivors   (after adding tests)
 
 ``--paths`` takes packages (``loads/``) or files (``analysis/stress_strain.py``). The summary
 (results/mutation.json) gives per module killed / survived / timeout / no tests / skipped, the survivors
@@ -72,6 +73,11 @@ def make_work_tree(work, paths, tests):
             shutil.copytree(src, os.path.join(work, name), ignore=ignore)
         elif os.path.exists(src):
             shutil.copy2(src, os.path.join(work, name))
+    write_config(work, paths, tests)
+
+
+def write_config(work, paths, tests):
+    """<work>/pyproject.toml: the checkout's, with the [tool.mutmut] section for these paths and tests."""
     only = [p.rstrip("/") + "/*" if os.path.isdir(os.path.join(ROOT, p)) else p for p in paths]
     config = open(os.path.join(ROOT, "pyproject.toml")).read() + "\n[tool.mutmut]\n" + "\n".join([
         f"source_paths = {json.dumps(list(PACKAGES))}",
@@ -82,6 +88,38 @@ def make_work_tree(work, paths, tests):
     ]) + "\n"
     with open(os.path.join(work, "pyproject.toml"), "w") as stream:
         stream.write(config)
+
+
+def survivors_of(work, paths):
+    """Names of the mutants that survived or had no test in the scratch tree's last run."""
+    names = []
+    for meta in sorted(glob.glob(os.path.join(work, "mutants", "**", "*.py.meta"), recursive=True)):
+        rel = os.path.relpath(meta, os.path.join(work, "mutants"))[:-len(".meta")]
+        if any(rel == p or rel.startswith(p.rstrip("/") + "/") for p in paths):
+            names += [k for k, v in json.load(open(meta))["exit_code_by_key"].items()
+                      if STATUS.get(v) in ("survived", "no_tests")]
+    return names
+
+
+def refresh_tests(work, paths, tests, env):
+    """Bring the checkout's tests into the scratch tree, keeping mutmut's record of the old ones.
+
+    mutmut resets every verdict when its test selection changes; here the selection only grows (the same
+    files and new ones), so the recorded test -> function map stays true: its fingerprint is re-pinned and
+    mutmut collects the new tests' stats incrementally, as it does for any test it has not seen."""
+    shutil.rmtree(os.path.join(work, "tests"))
+    shutil.copytree(os.path.join(ROOT, "tests"), os.path.join(work, "tests"),
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc", ".pytest_cache"))
+    write_config(work, paths, tests)
+    fingerprint = subprocess.run(
+        [sys.executable, "-c", "import json; from mutmut.configuration import config; "
+                               "print(json.dumps(config().config_fingerprint()))"],
+        cwd=work, env=env, capture_output=True, text=True, check=True).stdout
+    stats_path = os.path.join(work, "mutants", "mutmut-stats.json")
+    stats = json.load(open(stats_path))
+    stats["config_fingerprint"] = json.loads(fingerprint)
+    with open(stats_path, "w") as stream:
+        json.dump(stats, stream)
 
 
 def summarize(work, paths, seconds, tests, command):
@@ -137,6 +175,8 @@ def main(argv=None):
     parser.add_argument("--max-children", type=int, default=1)
     parser.add_argument("--keep", action="store_true", help="reuse the scratch tree and mutmut's results so far")
     parser.add_argument("--summary-only", action="store_true", help="summarize the scratch tree's results")
+    parser.add_argument("--rerun-survivors", action="store_true",
+                        help="after adding tests: bring them into the scratch tree and rerun its survivors only")
     args = parser.parse_args(argv)
     paths = [os.path.normpath(p) + ("/" if p.endswith("/") else "") for p in args.paths]
     for p in paths:
@@ -147,13 +187,20 @@ def main(argv=None):
     mutmut = os.path.join(os.path.dirname(sys.executable), "mutmut")
     command = f"{mutmut} run --max-children {args.max_children}"
     start = time.monotonic()
+    # one core means one thread too: numpy's BLAS would otherwise spread each mutant's tests over all cores
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
     if not args.summary_only:
-        if not (args.keep and os.path.isdir(args.work)):
+        names = []
+        if args.rerun_survivors:
+            names = survivors_of(args.work, paths)
+            refresh_tests(args.work, paths, tests, env)
+            print(f"rerunning {len(names)} survivors against {len(tests)} test files (in {args.work})", flush=True)
+        elif not (args.keep and os.path.isdir(args.work)):
             make_work_tree(args.work, paths, tests)
-        print(f"mutating {' '.join(paths)} against {len(tests)} test files (in {args.work})", flush=True)
-        # one core means one thread too: numpy's BLAS would otherwise spread each mutant's tests over all cores
-        env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
-        rc = subprocess.run(command.split(), cwd=args.work, env=env).returncode
+        if not args.rerun_survivors:
+            print(f"mutating {' '.join(paths)} against {len(tests)} test files (in {args.work})", flush=True)
+        rc = subprocess.run(command.split() + names, cwd=args.work, env=env).returncode if names or \
+            not args.rerun_survivors else 0
         if rc != 0:
             print(f"mutmut exited {rc}", file=sys.stderr)
             return rc
