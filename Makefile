@@ -335,6 +335,7 @@ residual-survey: deps
 # score per module to results/mutation.json; docs/testing.md gives the measured figures.
 MUT_VENV := .venv-mut
 MUTATE ?= analysis/ loads/ calibration/
+MUTATION_ARGS ?=  # --rerun-survivors: after adding tests, rerun the last run's survivors only
 mut-venv: $(MUT_VENV)/.made
 $(MUT_VENV)/.made: tests/tools/mutation-requirements.txt
 	rm -rf $(MUT_VENV)
@@ -342,7 +343,7 @@ $(MUT_VENV)/.made: tests/tools/mutation-requirements.txt
 	$(MUT_VENV)/bin/pip install -q -r tests/tools/mutation-requirements.txt
 	touch $@
 mutation: deps mut-venv
-	$(MUT_VENV)/bin/python tests/tools/mutation.py --paths $(MUTATE) --max-children 1 --out $(RESULTS)/mutation.json
+	$(MUT_VENV)/bin/python tests/tools/mutation.py --paths $(MUTATE) --max-children 1 --out $(RESULTS)/mutation.json $(MUTATION_ARGS)
 
 # One-line mutations of the YADE-side code and decision points against the tests that touch them (not in CI;
 # ~6 min on 2 cores): tests/tools/yade_mutations.py, docs/testing.md
