@@ -508,3 +508,28 @@ def test_a_sample_rate_below_1_hz_is_a_positive_number_too(tmp_path):
     path = tmp_path / "m.txt"
     path.write_text("# force_unit: kN\n# sample_rate_Hz: 0.5 Hz\n-1\n-2\n-1.5\n")
     np.testing.assert_allclose(read_load_history(path).time_s, [0.0, 2.0, 4.0])
+
+
+@pytest.mark.parametrize("text, line, reason", [
+    ("time_s,force_kN,temp_C\n0,-1\n0.001,-2\n", 1, "3 column names but the data have 2 columns"),
+    ("time_s,force_kN,force_N\n0,-1,-1000\n0.001,-2,-2000\n", 1,
+     "cannot tell the time and force columns from ['time_s', 'force_kN', 'force_N']; expected names like time_s "
+     "and force_kN"),
+    ("time_s,time_ms,force_kN\n0,0,-1\n0.001,1,-2\n", 1,
+     "cannot tell the time and force columns from ['time_s', 'time_ms', 'force_kN']; expected names like time_s "
+     "and force_kN"),
+    ("force_kN,temp_C\n-1,20\n-2,20\n", 1,
+     "cannot tell the time and force columns from ['force_kN', 'temp_C']; expected names like time_s and force_kN"),
+    ("# force_unit: lbf\n# sample_rate_Hz: 1000\n-1\n-2\n", 1, "unknown force unit 'lbf' (header); known: kN, N"),
+    ("time_min,force_kN\n0,-1\n1,-2\n", 1, "unknown time unit 'min' (column name); known: s, ms"),
+    ("# force_unit: N\ntime_s,force_kN\n0,-1\n0.001,-2\n", 1,
+     "force unit 'N' (header) contradicts 'kN' (column name)"),
+    ("# time_unit: ms\ntime_s force_kN\n0 -1\n0.001 -2\n", 1, "time unit 'ms' (header) contradicts 's' (column name)"),
+])
+def test_the_reader_refuses_columns_and_units_it_cannot_tell_at_their_line_saying_why(tmp_path, text, line, reason):
+    path = tmp_path / "m.txt"
+    path.write_text(text)
+    with pytest.raises(LoadFileError) as info:
+        read_load_history(path)
+    assert str(info.value) == f"{path}:{line}: {reason}" and info.value.line == line
+    assert info.value.reason == reason and info.value.path == str(path)
