@@ -396,6 +396,8 @@ def test_a_plot_to_an_image_type_matplotlib_cannot_write_is_refused_naming_it(tm
         ext = name.rsplit(".", 1)[1].lower()
         assert f"unsupported image type {ext!r}" in capsys.readouterr().err
         assert not (tmp_path / name).exists()
+        import matplotlib.pyplot as plt
+        assert plt.get_fignums() == []                               # the refused command leaves no figure open
 
 
 @pytest.mark.parametrize("argv", [[], ["synth", "--speed", "80", "--out", "x.txt", "--train", "tram"],
@@ -533,3 +535,10 @@ def test_the_reader_refuses_columns_and_units_it_cannot_tell_at_their_line_sayin
         read_load_history(path)
     assert str(info.value) == f"{path}:{line}: {reason}" and info.value.line == line
     assert info.value.reason == reason and info.value.path == str(path)
+
+
+def test_main_reads_its_arguments_from_the_command_line_when_given_none(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "eq2.txt"
+    monkeypatch.setattr(sys, "argv", ["python3 -m loads", "eq2", "--out", str(out), "--duration", "0.1"])
+    assert cli.main() == 0
+    assert read_load_history(out).metadata["generated_by"] == f"/usr/bin/python3 -m loads eq2 --out {out} --duration 0.1"
