@@ -542,3 +542,59 @@ def test_main_reads_its_arguments_from_the_command_line_when_given_none(tmp_path
     monkeypatch.setattr(sys, "argv", ["python3 -m loads", "eq2", "--out", str(out), "--duration", "0.1"])
     assert cli.main() == 0
     assert read_load_history(out).metadata["generated_by"] == f"/usr/bin/python3 -m loads eq2 --out {out} --duration 0.1"
+
+
+# every refusal of the reader, with the whole of its message: the file, the line to blame and the reason
+REFUSALS = [
+    # (content, read_load_history keywords, line or None, reason)
+    ("# force_unit: kN\n# force_unit: N\n0 -1\n", {}, 2, "header key 'force_unit' repeated (first on line 1)"),
+    ("time_s force_kN\n0 -1\n0.001 abc\n", {}, 3, "non-numeric value 'abc'"),
+    ("time_s,force_kN\n0,-1\n0.001,-inf\n", {}, 3, "value '-inf' is not finite (NaN/inf)"),
+    ("time_s force_kN\n0 -1\n0.001 -2 7\n", {}, 3, "3 values, but line 2 has 2"),
+    ("\n\n", {}, 2, "no data rows (empty file)"),
+    ("", {}, 1, "no data rows (empty file)"),
+    ("\n0 -1\n0.001 -2\n", {}, 2, "cannot tell the force unit: name the column force_kN or force_N, or add a "
+                                 "'# force_unit: kN' (or N) header line"),
+    ("time force\n0 -1\n0.001 -2\n", {}, 1, "cannot tell the force unit: name the column force_kN or force_N, or "
+                                           "add a '# force_unit: kN' (or N) header line"),
+    ("# force_sign: up\ntime_s force_kN\n0 -1\n0.001 -2\n", {}, 1,
+     "force_sign 'up' unknown; use one of upward_positive, downward_positive"),
+    ("force_kN\n-1\n-2\n", {"sample_rate_Hz": 0.0}, None, "sample_rate_Hz argument 0.0 is not a positive number"),
+    ("force_kN\n-1\n-2\n", {"sample_rate_Hz": float("nan")}, None,
+     "sample_rate_Hz argument nan is not a positive number"),
+    ("# sample_rate_Hz: 1000\nforce_kN\n-1\n-2\n", {"sample_rate_Hz": 500.0}, 1,
+     "header sample_rate_Hz 1000 disagrees with the argument 500"),
+    ("force_kN\n-1\n-2\n", {}, 2, "a single force column needs a sample rate: add '# sample_rate_Hz: 5000' or pass "
+                                  "sample_rate_Hz"),
+    ("# force_unit: kN\n0 -1\n0.001 -2\n", {}, 2, "cannot tell the time unit: name the column time_s, or add a "
+                                                 "'# time_unit: s' header line"),
+    ("t force_kN\n0 -1\n0.001 -2\n", {}, 1, "cannot tell the time unit: name the column time_s, or add a "
+                                           "'# time_unit: s' header line"),
+    ("time_s force_kN\n\n0 -1\n0.002 -2\n# note\n0.001 -3\n", {}, 6, "time 0.001 does not increase after 0.002 "
+                                                                    "(line 4)"),
+    ("# sample_rate_Hz: 1000\ntime_s force_kN\n0 -1\n0.002 -2\n", {}, 1,
+     "sample rate 1000 Hz disagrees with the time column (500 Hz from its median step)"),
+    ("time_s force_kN\n0 -1\n0.002 -2\n", {"sample_rate_Hz": 1000.0}, None,
+     "sample rate 1000 Hz disagrees with the time column (500 Hz from its median step)"),
+    ("time_s force_kN\n\n0 -1\n", {}, 3, "only one data row; a load history needs at least 2 samples"),
+    ("time_s force_kN\n0 -1\n0.001 -1e400\n", {}, 3, "force -inf is not a finite number"),
+    ("time_s force_kN\n0 -1\n1e400 -1\n", {}, 3, "time inf is not a finite number"),
+]
+
+
+@pytest.mark.parametrize("content, kwargs, line, reason", REFUSALS)
+def test_each_refusal_of_the_reader_names_the_file_the_line_and_the_reason(tmp_path, content, kwargs, line, reason):
+    path = tmp_path / "m.txt"
+    path.write_text(content)
+    with pytest.raises(LoadFileError) as info:
+        read_load_history(path, **kwargs)
+    assert (info.value.path, info.value.line, info.value.reason) == (str(path), line, reason)
+
+
+def test_a_downward_positive_file_in_newtons_reads_upward_positive_in_kilonewtons(tmp_path):
+    path = tmp_path / "m.txt"
+    path.write_text("# force_sign: downward_positive\n# time_unit: ms\ntime force_N\n0 1000\n2 2500\n4 500\n")
+    h = read_load_history(path)
+    np.testing.assert_array_equal(h.force_kN, [-1.0, -2.5, -0.5])
+    np.testing.assert_allclose(h.time_s, [0.0, 0.002, 0.004])
+    assert h.force_kN.dtype == np.float64 and h.metadata == {}
