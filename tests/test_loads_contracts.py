@@ -598,3 +598,12 @@ def test_a_downward_positive_file_in_newtons_reads_upward_positive_in_kilonewton
     np.testing.assert_array_equal(h.force_kN, [-1.0, -2.5, -0.5])
     np.testing.assert_allclose(h.time_s, [0.0, 0.002, 0.004])
     assert h.force_kN.dtype == np.float64 and h.metadata == {}
+
+
+@pytest.mark.parametrize("header, argument", [("", 0.5), ("# sample_rate_Hz: 1000\n", 1000.0),
+                                              ("# sample_rate_Hz: 1000\n", 1000.0 * (1 + 1e-12))])
+def test_a_sample_rate_argument_is_taken_when_positive_and_agreeing_with_the_header(tmp_path, header, argument):
+    path = tmp_path / "m.txt"
+    path.write_text(header + "force_kN\n-1\n-2\n-1.5\n")
+    np.testing.assert_allclose(read_load_history(path, sample_rate_Hz=argument).time_s,
+                               np.arange(3) / argument)
