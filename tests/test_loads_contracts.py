@@ -607,3 +607,20 @@ def test_a_sample_rate_argument_is_taken_when_positive_and_agreeing_with_the_hea
     path.write_text(header + "force_kN\n-1\n-2\n-1.5\n")
     np.testing.assert_allclose(read_load_history(path, sample_rate_Hz=argument).time_s,
                                np.arange(3) / argument)
+
+
+def test_the_psd_is_taken_about_the_mean():
+    t = np.arange(4000) / 1000.0
+    still = LoadHistory(t, np.full(t.size, -80.0), {})
+    _, p = welch_psd(still)
+    assert np.max(np.abs(p)) < 1e-20                               # a constant load has no spectrum about its mean
+    wave = LoadHistory(t, -80.0 + np.sin(2 * np.pi * 10.0 * t), {})
+    f, p = welch_psd(wave)
+    assert p[0] < 1e-6 * p.max() and f[np.argmax(p)] == pytest.approx(10.0)
+
+
+def test_a_peak_at_exactly_the_relative_floor_is_kept(monkeypatch):
+    psd = np.full(40, 1e-8)
+    psd[10] = 1.0
+    psd[20] = 1e-6                                                # exactly min_relative_psd of the highest
+    assert _peaks_of(monkeypatch, psd, df=1.0)[0] == [10.0, 20.0]

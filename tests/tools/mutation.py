@@ -106,7 +106,8 @@ def refresh_tests(work, paths, tests, env):
 
     mutmut resets every verdict when its test selection changes; here the selection only grows (the same
     files and new ones), so the recorded test -> function map stays true: its fingerprint is re-pinned and
-    mutmut collects the new tests' stats incrementally, as it does for any test it has not seen."""
+    mutmut collects the new tests' stats incrementally, as it does for any test it has not seen. Returns the
+    test ids mutmut knew before."""
     shutil.rmtree(os.path.join(work, "tests"))
     shutil.copytree(os.path.join(ROOT, "tests"), os.path.join(work, "tests"),
                     ignore=shutil.ignore_patterns("__pycache__", "*.pyc", ".pytest_cache"))
@@ -120,6 +121,20 @@ def refresh_tests(work, paths, tests, env):
     stats["config_fingerprint"] = json.loads(fingerprint)
     with open(stats_path, "w") as stream:
         json.dump(stats, stream)
+    return set(stats["duration_by_test"])
+
+
+def keep_only_new_tests(work, old_tests):
+    """Map each function to the tests it gained only: a survivor passed every old test already, so it is
+    killed now exactly when a new test fails on it (the tests are deterministic), and running the old ones
+    again would only cost time."""
+    stats_path = os.path.join(work, "mutants", "mutmut-stats.json")
+    stats = json.load(open(stats_path))
+    stats["tests_by_mangled_function_name"] = {
+        name: sorted(set(t) - old_tests) for name, t in stats["tests_by_mangled_function_name"].items()}
+    with open(stats_path, "w") as stream:
+        json.dump(stats, stream)
+    return {name for name, t in stats["tests_by_mangled_function_name"].items() if t}
 
 
 def summarize(work, paths, seconds, tests, command):
@@ -193,8 +208,17 @@ def main(argv=None):
         names = []
         if args.rerun_survivors:
             names = survivors_of(args.work, paths)
-            refresh_tests(args.work, paths, tests, env)
-            print(f"rerunning {len(names)} survivors against {len(tests)} test files (in {args.work})", flush=True)
+            old_tests = refresh_tests(args.work, paths, tests, env)
+            print(f"rerunning {len(names)} survivors against the tests added since (in {args.work})", flush=True)
+            if names:   # the first one, with every test: mutmut records the new tests' stats on the way
+                rc = subprocess.run(command.split() + names[:1], cwd=args.work, env=env).returncode
+                if rc != 0:
+                    print(f"mutmut exited {rc}", file=sys.stderr)
+                    return rc
+                gained = keep_only_new_tests(args.work, old_tests)
+                # a survivor whose function no new test calls stays what it was
+                names = [n for n in names[1:] if n.rsplit("__mutmut_", 1)[0] in gained]
+                print(f"{len(names)} of them in functions that new tests call", flush=True)
         elif not (args.keep and os.path.isdir(args.work)):
             make_work_tree(args.work, paths, tests)
         if not args.rerun_survivors:
