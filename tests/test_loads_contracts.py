@@ -624,3 +624,26 @@ def test_a_peak_at_exactly_the_relative_floor_is_kept(monkeypatch):
     psd[10] = 1.0
     psd[20] = 1e-6                                                # exactly min_relative_psd of the highest
     assert _peaks_of(monkeypatch, psd, df=1.0)[0] == [10.0, 20.0]
+
+
+def test_the_reader_refuses_what_is_not_a_text_file_naming_the_line(tmp_path):
+    cases = [(tmp_path / "missing.txt", None, "no such file"), (tmp_path, None, "is a directory, not a load file")]
+    latin = tmp_path / "latin.txt"
+    latin.write_bytes(b"time_s force_kN\n0 -1\n# caf\xe9\n")
+    nul = tmp_path / "nul.txt"
+    nul.write_bytes(b"time_s force_kN\n0 -1\n\n0.1 -2\x00\n")
+    cases += [(latin, 3, "not UTF-8 text"), (nul, 4, "binary data (NUL byte)")]
+    for path, line, reason in cases:
+        with pytest.raises(LoadFileError) as info:
+            read_load_history(path)
+        assert (info.value.path, info.value.line, info.value.reason) == (str(path), line, reason)
+
+
+def test_a_byte_order_mark_and_one_trailing_separator_are_harmless_and_an_empty_value_is_not(tmp_path):
+    path = tmp_path / "m.csv"
+    path.write_bytes("\ufefftime_s,force_kN,\n0,-1,\n0.001,-2,\n".encode("utf-8"))
+    np.testing.assert_array_equal(read_load_history(path).force_kN, [-1.0, -2.0])
+    path.write_text("time_s;force_kN\n0;-1\n0.001;;-2\n")
+    with pytest.raises(LoadFileError) as info:
+        read_load_history(path)
+    assert (info.value.line, info.value.reason) == (3, "empty value between ';' separators")
