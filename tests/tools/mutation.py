@@ -37,6 +37,35 @@ STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no_tests", 33: "no_tests"
 
 # Survivors that cannot change any observable behaviour: mutant name -> why. Each was read, not guessed.
 EQUIVALENT = {
+    "loads.spectrum.x_spectral_peaks__mutmut_15":
+        "2*(f[1] + f[0]) for 2*(f[1] - f[0]): Welch's frequencies start at 0 Hz, so the two are the same",
+    "loads.spectrum.x_welch_psd__mutmut_24": "detrend='constant' dropped: it is scipy.signal.welch's default",
+    "loads.cli.x_cmd_plot__mutmut_15": "matplotlib.use('agg'): matplotlib's backend names are case-insensitive",
+    "loads.cli.x_cmd_plot__mutmut_16": "matplotlib.use('AGG'): matplotlib's backend names are case-insensitive",
+    "loads.cli.x_cmd_plot__mutmut_105": "plt.close(None) for plt.close(fig): fig is the current figure there "
+                                        "(made last, and saving does not change the current figure)",
+    "loads.cli.x_build_parser__mutmut_17": "the subcommand's dest dropped: args.command is never read (the "
+                                           "command runs through set_defaults(func=...)) and argparse names a "
+                                           "missing command by its metavar",
+    "loads.cli.x_build_parser__mutmut_19": "the subcommand's dest renamed: args.command is never read",
+    "loads.cli.x_build_parser__mutmut_20": "the subcommand's dest renamed: args.command is never read",
+    "loads.cli.x_build_parser__mutmut_316": "dest=None for dest='f0_kN': argparse derives f0_kN from --f0-kN",
+    "loads.cli.x_build_parser__mutmut_321": "dest='f0_kN' dropped: argparse derives f0_kN from --f0-kN",
+    "loads.cli.x_build_parser__mutmut_336": "dest=None for dest='frequency_Hz': argparse derives it from "
+                                            "--frequency-Hz",
+    "loads.cli.x_build_parser__mutmut_341": "dest='frequency_Hz' dropped: argparse derives it from --frequency-Hz",
+    "loads.cli.x_main__mutmut_11": "args.func(args) and 0 for ... or 0: every command returns 0 when it succeeds "
+                                   "and raises when it fails, so both give 0",
+    "loads.fileformat.x__write_text__mutmut_4": "newline=None for newline='\\n': on POSIX (the package runs on "
+                                                "Debian) text mode writes '\\n' as it is",
+    "loads.fileformat.x__write_text__mutmut_8": "newline='\\n' dropped: on POSIX text mode writes '\\n' as it is",
+    "loads.fileformat.x__write_text__mutmut_12": "encoding='UTF-8' for 'utf-8': codec names are case-insensitive",
+    "loads.fileformat.x_read_load_history__mutmut_218": "rel_tol=1e-9 dropped: it is math.isclose's default",
+    "loads.fileformat.x__read_lines__mutmut_25": "decode('UTF-8-SIG'): codec names are case-insensitive",
+    "loads.fileformat.x__token_kind__mutmut_2": "the label 'number' renamed: only 'text' and 'nonfinite' are "
+                                                "ever compared with a token's kind",
+    "loads.fileformat.x__token_kind__mutmut_3": "the label 'number' renamed: only 'text' and 'nonfinite' are "
+                                                "ever compared with a token's kind",
 }
 
 
