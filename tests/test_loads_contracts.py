@@ -285,6 +285,7 @@ def test_checks_text_report_says_what_its_json_says(tmp_path, capsys):
     path.write_text("force_kN\n" + "\n".join(repr(v) for v in h.force_kN) + "\n")
     assert cli.main(["check", str(path), "--sample-rate", "1000", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
+    assert summary["file"] == str(path)
     assert cli.main(["check", str(path), "--sample-rate", "1000"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0] == f"{path}: OK"
@@ -330,6 +331,11 @@ def test_synth_passes_every_option_to_the_synthesizer(tmp_path, capsys):
     np.testing.assert_array_equal(got.force_kN, want.force_kN)
     assert got.metadata["generated_by"].startswith("/usr/bin/python3 -m loads synth --speed 100")
     out2 = tmp_path / "s2.txt"
+    out3 = tmp_path / "s3.txt"
+    assert cli.main(["synth", "--speed", "100", "--out", str(out3), "--duration", "0.3", "--sample-rate", "800",
+                     "--delta", "0.3"]) == 0
+    want3 = synthesize_sleeper_load(100.0, duration_s=0.3, sample_rate_Hz=800.0, delta=0.3)
+    np.testing.assert_array_equal(read_load_history(out3).force_kN, want3.force_kN)
     assert cli.main(["synth", "--speed", "100", "--out", str(out2), "--duration", "0.3", "--sample-rate", "800",
                      "--no-irregularity"]) == 0
     want2 = synthesize_sleeper_load(100.0, duration_s=0.3, sample_rate_Hz=800.0, include_irregularity=False)
@@ -577,6 +583,8 @@ REFUSALS = [
     ("time_s force_kN\n0 -1\n0.002 -2\n", {"sample_rate_Hz": 1000.0}, None,
      "sample rate 1000 Hz disagrees with the time column (500 Hz from its median step)"),
     ("time_s force_kN\n\n0 -1\n", {}, 3, "only one data row; a load history needs at least 2 samples"),
+    ("# sample_rate_Hz: 1000\ntime_s force_kN\n0 -1\n", {}, 3,
+     "only one data row; a load history needs at least 2 samples"),
     ("time_s force_kN\n0 -1\n0.001 -1e400\n", {}, 3, "force -inf is not a finite number"),
     ("time_s force_kN\n0 -1\n1e400 -1\n", {}, 3, "time inf is not a finite number"),
 ]
@@ -646,4 +654,4 @@ def test_a_byte_order_mark_and_one_trailing_separator_are_harmless_and_an_empty_
     path.write_text("time_s;force_kN\n0;-1\n0.001;;-2\n")
     with pytest.raises(LoadFileError) as info:
         read_load_history(path)
-    assert (info.value.line, info.value.reason) == (3, "empty value between ';' separators")
+    assert (info.value.path, info.value.line, info.value.reason) == (str(path), 3, "empty value between ';' separators")

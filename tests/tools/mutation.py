@@ -64,6 +64,19 @@ EQUIVALENT = {
     "loads.fileformat.x__read_lines__mutmut_25": "decode('UTF-8-SIG'): codec names are case-insensitive",
     "loads.fileformat.x__token_kind__mutmut_2": "the label 'number' renamed: only 'text' and 'nonfinite' are "
                                                 "ever compared with a token's kind",
+    "loads.cli.x_cmd_plot__mutmut_60": "the default kind 'UNKNOWN' for 'unknown': it is only used upper-cased",
+    "loads.fileformat.x_read_load_history__mutmut_99": "np.array(rows, dtype=None): the rows are lists of Python "
+                                                       "floats, which make a float64 array anyway",
+    "loads.fileformat.x_read_load_history__mutmut_101": "dtype=float dropped: the rows are lists of Python floats",
+    "loads.fileformat.x_read_load_history__mutmut_175": "/ FORCE_SIGNS[...] for * FORCE_SIGNS[...]: the signs are "
+                                                        "+1.0 and -1.0, and x / s == x * s bit for bit for those",
+    "loads.fileformat.x_read_load_history__mutmut_323": "the rate's line looked up even when the rate came from "
+                                                        "the argument: the header then has no sample_rate_Hz, and "
+                                                        "the lookup gives None as the original does",
+    "loads.fileformat.x__quantity__mutmut_5": "'time' in ('t', 'time') renamed: base.startswith('time') covers it",
+    "loads.fileformat.x__quantity__mutmut_6": "'time' in ('t', 'time') renamed: base.startswith('time') covers it",
+    "loads.fileformat.x__identify_columns__mutmut_43": "len(times) > 2 for > 1: two time columns mean ncol > 1, "
+                                                       "where the next clause (one time column) refuses them",
     "loads.fileformat.x__token_kind__mutmut_3": "the label 'number' renamed: only 'text' and 'nonfinite' are "
                                                 "ever compared with a token's kind",
 }
