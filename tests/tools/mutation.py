@@ -10,6 +10,9 @@ through a ``lib`` module that imports them, run with ``-m "not yade"``.
     .venv-mut/bin/python tests/tools/mutation.py [--paths analysis/ loads/ calibration/] [--out FILE]
     .venv-mut/bin/python tests/tools/mutation.py --paths loads/ --rerun-survivors   (after adding tests)
 
+``--rerun-survivors`` runs the survivors against the tests mutmut has not seen (new test ids) only: a test
+changed in place keeps its id and is not rerun, so add a test as a new one (or run afresh).
+
 ``--paths`` takes packages (``loads/``) or files (``analysis/stress_strain.py``). The summary
 (results/mutation.json) gives per module killed / survived / timeout / no tests / skipped, the survivors
 judged equivalent (``EQUIVALENT`` below, each with its reason; they leave the denominator), the score
