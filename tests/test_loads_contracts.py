@@ -655,3 +655,26 @@ def test_a_byte_order_mark_and_one_trailing_separator_are_harmless_and_an_empty_
     with pytest.raises(LoadFileError) as info:
         read_load_history(path)
     assert (info.value.path, info.value.line, info.value.reason) == (str(path), 3, "empty value between ';' separators")
+
+
+def test_each_commands_defaults_are_the_ones_its_help_states():
+    parse = cli.build_parser().parse_args
+    synth = parse(["synth", "--speed", "80", "--out", "x.txt"])
+    assert (synth.seed, synth.duration, synth.sample_rate, synth.train, synth.delta, synth.scaling) == \
+        (cli.DATA_SEED, 5.0, 5000.0, "passenger", 0.1, "eisenmann")
+    assert synth.no_irregularity is False and synth.no_sleeper_passing is False
+    data = parse(["data"])
+    assert (data.out_dir, data.seed, data.duration, data.sample_rate) == (cli.DATA_DIR, cli.DATA_SEED, 5.0, 5000.0)
+    eq2 = parse(["eq2", "--out", "x.txt"])
+    assert (eq2.f0_kN, eq2.frequency_Hz, eq2.duration, eq2.sample_rate) == (60.0, 10.0, 0.3, 5000.0)
+    for command in (["check", "f.txt"], ["plot", "f.txt", "--out", "x.png"]):
+        assert parse(command).sample_rate is None
+
+
+@pytest.mark.parametrize("argv", [["synth", "--speed", "80"], ["plot", "f.txt"], ["check", "f.txt", "--sample-rate", "-5"],
+                                  ["plot", "f.txt", "--out", "x.png", "--sample-rate", "0"],
+                                  ["eq2", "--out", "x.txt", "--f0-kN", "0"], ["eq2", "--out", "x.txt", "--frequency-Hz", "-1"]])
+def test_a_missing_output_or_a_rate_or_load_that_is_not_positive_is_a_usage_error(argv, capsys):
+    with pytest.raises(SystemExit) as info:
+        cli.main(argv)
+    assert info.value.code == 2 and "usage: python3 -m loads" in capsys.readouterr().err
