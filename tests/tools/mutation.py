@@ -164,6 +164,14 @@ def refresh_tests(work, paths, tests, env):
     stats_path = os.path.join(work, "mutants", "mutmut-stats.json")
     stats = json.load(open(stats_path))
     stats["config_fingerprint"] = json.loads(fingerprint)
+    # the whole test -> function map again, if an earlier rerun narrowed it to its new tests (mutmut rewrites
+    # its stats file, so the whole map is kept beside it)
+    whole = os.path.join(work, "mutants", "all-tests-by-function.json")
+    if os.path.exists(whole):
+        recorded = json.load(open(whole))
+        for name, t in stats["tests_by_mangled_function_name"].items():
+            recorded[name] = sorted(set(recorded.get(name, [])) | set(t))
+        stats["tests_by_mangled_function_name"] = recorded
     with open(stats_path, "w") as stream:
         json.dump(stats, stream)
     return set(stats["duration_by_test"])
@@ -175,6 +183,8 @@ def keep_only_new_tests(work, old_tests):
     again would only cost time."""
     stats_path = os.path.join(work, "mutants", "mutmut-stats.json")
     stats = json.load(open(stats_path))
+    with open(os.path.join(work, "mutants", "all-tests-by-function.json"), "w") as stream:
+        json.dump(stats["tests_by_mangled_function_name"], stream)
     stats["tests_by_mangled_function_name"] = {
         name: sorted(set(t) - old_tests) for name, t in stats["tests_by_mangled_function_name"].items()}
     with open(stats_path, "w") as stream:
