@@ -1,0 +1,303 @@
+"""mutmut over analysis/, loads/ and calibration/ against the tests that need no YADE (make mutation).
+
+The run happens in a scratch copy of the checkout (``--work``, default results/mutation-work), so the
+checkout stays clean: mutmut 3 copies the packages into ``<work>/mutants``, mutates the code inside each
+function (mutmut 3 does not mutate module-level constants), records which test calls which function
+(its "stats" pass) and runs each mutant against those tests only, on ``--max-children`` processes.
+The tests given to mutmut are the test files that import or run the packages being mutated, directly or
+through a ``lib`` module that imports them, run with ``-m "not yade"``.
+
+    .venv-mut/bin/python tests/tools/mutation.py [--paths analysis/ loads/ calibration/] [--out FILE]
+    .venv-mut/bin/python tests/tools/mutation.py --paths loads/ --rerun-survivors   (after adding tests)
+
+``--rerun-survivors`` runs the survivors against the tests mutmut has not seen (new test ids) only: a test
+changed in place keeps its id and is not rerun, so add a test as a new one (or run afresh).
+
+``--paths`` takes packages (``loads/``) or files (``analysis/stress_strain.py``). The summary
+(results/mutation.json) gives per module killed / survived / timeout / no tests / skipped, the survivors
+judged equivalent (``EQUIVALENT`` below, each with its reason; they leave the denominator), the score
+killed / (mutants - equivalent - skipped - not checked: a run stopped early scores what it checked), and
+the run time. A timeout counts as killed (the mutant made
+the tests hang), as mutmut counts it. docs/testing.md gives the measured figures.
+"""
+import argparse
+import glob
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+PACKAGES = ("analysis", "loads", "calibration")
+# what the tests read besides the packages (copied into the scratch tree as they are)
+ALSO_COPY = ("lib", "yade_scripts", "docs", ".ci", "Makefile", "README.md", "CHANGELOG.md")
+# mutmut's exit codes (mutmut/stats.py) grouped as the summary counts them
+STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no_tests", 33: "no_tests", 34: "skipped",
+          36: "timeout", -24: "timeout", 24: "timeout", 152: "timeout", 255: "timeout", None: "not_checked"}
+
+# Survivors that cannot change any observable behaviour: mutant name -> why. Each was read, not guessed.
+EQUIVALENT = {
+    "loads.spectrum.x_spectral_peaks__mutmut_15":
+        "2*(f[1] + f[0]) for 2*(f[1] - f[0]): Welch's frequencies start at 0 Hz, so the two are the same",
+    "loads.spectrum.x_welch_psd__mutmut_24": "detrend='constant' dropped: it is scipy.signal.welch's default",
+    "loads.cli.x_cmd_plot__mutmut_15": "matplotlib.use('agg'): matplotlib's backend names are case-insensitive",
+    "loads.cli.x_cmd_plot__mutmut_16": "matplotlib.use('AGG'): matplotlib's backend names are case-insensitive",
+    "loads.cli.x_cmd_plot__mutmut_105": "plt.close(None) for plt.close(fig): fig is the current figure there "
+                                        "(made last, and saving does not change the current figure)",
+    "loads.cli.x_build_parser__mutmut_17": "the subcommand's dest dropped: args.command is never read (the "
+                                           "command runs through set_defaults(func=...)) and argparse names a "
+                                           "missing command by its metavar",
+    "loads.cli.x_build_parser__mutmut_19": "the subcommand's dest renamed: args.command is never read",
+    "loads.cli.x_build_parser__mutmut_20": "the subcommand's dest renamed: args.command is never read",
+    "loads.cli.x_build_parser__mutmut_316": "dest=None for dest='f0_kN': argparse derives f0_kN from --f0-kN",
+    "loads.cli.x_build_parser__mutmut_321": "dest='f0_kN' dropped: argparse derives f0_kN from --f0-kN",
+    "loads.cli.x_build_parser__mutmut_336": "dest=None for dest='frequency_Hz': argparse derives it from "
+                                            "--frequency-Hz",
+    "loads.cli.x_build_parser__mutmut_341": "dest='frequency_Hz' dropped: argparse derives it from --frequency-Hz",
+    "loads.cli.x_main__mutmut_11": "args.func(args) and 0 for ... or 0: every command returns 0 when it succeeds "
+                                   "and raises when it fails, so both give 0",
+    "loads.fileformat.x__write_text__mutmut_4": "newline=None for newline='\\n': on POSIX (the package runs on "
+                                                "Debian) text mode writes '\\n' as it is",
+    "loads.fileformat.x__write_text__mutmut_8": "newline='\\n' dropped: on POSIX text mode writes '\\n' as it is",
+    "loads.fileformat.x__write_text__mutmut_12": "encoding='UTF-8' for 'utf-8': codec names are case-insensitive",
+    "loads.fileformat.x_read_load_history__mutmut_218": "rel_tol=1e-9 dropped: it is math.isclose's default",
+    "loads.fileformat.x__read_lines__mutmut_25": "decode('UTF-8-SIG'): codec names are case-insensitive",
+    "loads.fileformat.x__token_kind__mutmut_2": "the label 'number' renamed: only 'text' and 'nonfinite' are "
+                                                "ever compared with a token's kind",
+    "loads.cli.x_cmd_plot__mutmut_60": "the default kind 'UNKNOWN' for 'unknown': it is only used upper-cased",
+    "loads.fileformat.x_read_load_history__mutmut_99": "np.array(rows, dtype=None): the rows are lists of Python "
+                                                       "floats, which make a float64 array anyway",
+    "loads.fileformat.x_read_load_history__mutmut_101": "dtype=float dropped: the rows are lists of Python floats",
+    "loads.fileformat.x_read_load_history__mutmut_175": "/ FORCE_SIGNS[...] for * FORCE_SIGNS[...]: the signs are "
+                                                        "+1.0 and -1.0, and x / s == x * s bit for bit for those",
+    "loads.fileformat.x_read_load_history__mutmut_323": "the rate's line looked up even when the rate came from "
+                                                        "the argument: the header then has no sample_rate_Hz, and "
+                                                        "the lookup gives None as the original does",
+    "loads.fileformat.x__quantity__mutmut_5": "'time' in ('t', 'time') renamed: base.startswith('time') covers it",
+    "loads.fileformat.x__quantity__mutmut_6": "'time' in ('t', 'time') renamed: base.startswith('time') covers it",
+    "loads.fileformat.x__identify_columns__mutmut_43": "len(times) > 2 for > 1: two time columns mean ncol > 1, "
+                                                       "where the next clause (one time column) refuses them",
+    "loads.fileformat.x__token_kind__mutmut_3": "the label 'number' renamed: only 'text' and 'nonfinite' are "
+                                                "ever compared with a token's kind",
+}
+
+
+def _module_of(path):
+    return os.path.splitext(path)[0].replace(os.sep, ".").replace("/", ".")
+
+
+def test_files_for(packages, root=ROOT):
+    """Test files that import or run one of ``packages``, directly or through a lib module that imports it."""
+    pattern = lambda pkgs: re.compile(r"(?m)^\s*(from|import)\s+(%s)\b|[\"']-m[\"'],\s*[\"'](%s)[\"']"
+                                      % ("|".join(pkgs), "|".join(pkgs)))
+    direct = pattern(packages)
+    via_lib = [os.path.splitext(os.path.basename(p))[0] for p in sorted(glob.glob(os.path.join(root, "lib", "*.py")))
+               if direct.search(open(p).read())]
+    lib_use = re.compile(r"(?m)^\s*(from\s+lib\s+import\s+.*\b(%s)\b|(from|import)\s+lib\.(%s)\b)"
+                         % ("|".join(via_lib), "|".join(via_lib))) if via_lib else None
+    out = []
+    for path in sorted(glob.glob(os.path.join(root, "tests", "test_*.py"))):
+        text = open(path).read()
+        if direct.search(text) or (lib_use is not None and lib_use.search(text)):
+            out.append(os.path.relpath(path, root))
+    return out
+
+
+def make_work_tree(work, paths, tests):
+    """The scratch copy mutmut runs in, with its [tool.mutmut] section for these paths and tests."""
+    if os.path.exists(work):
+        shutil.rmtree(work)
+    os.makedirs(work)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".pytest_cache")
+    for name in PACKAGES + ("tests",) + ALSO_COPY:
+        src = os.path.join(ROOT, name)
+        if os.path.isdir(src):
+            shutil.copytree(src, os.path.join(work, name), ignore=ignore)
+        elif os.path.exists(src):
+            shutil.copy2(src, os.path.join(work, name))
+    write_config(work, paths, tests)
+
+
+def write_config(work, paths, tests):
+    """<work>/pyproject.toml: the checkout's, with the [tool.mutmut] section for these paths and tests."""
+    only = [p.rstrip("/") + "/*" if os.path.isdir(os.path.join(ROOT, p)) else p for p in paths]
+    config = open(os.path.join(ROOT, "pyproject.toml")).read() + "\n[tool.mutmut]\n" + "\n".join([
+        f"source_paths = {json.dumps(list(PACKAGES))}",
+        f"only_mutate = {json.dumps(only)}",
+        f"also_copy = {json.dumps([n for n in ALSO_COPY if os.path.exists(os.path.join(work, n))])}",
+        f"pytest_add_cli_args_test_selection = {json.dumps(['-m', 'not yade', *tests])}",
+        'pytest_add_cli_args = ["-p", "no:cacheprovider", "-p", "no:xdist"]',
+    ]) + "\n"
+    with open(os.path.join(work, "pyproject.toml"), "w") as stream:
+        stream.write(config)
+
+
+def survivors_of(work, paths):
+    """Names of the mutants that survived or had no test in the scratch tree's last run."""
+    names = []
+    for meta in sorted(glob.glob(os.path.join(work, "mutants", "**", "*.py.meta"), recursive=True)):
+        rel = os.path.relpath(meta, os.path.join(work, "mutants"))[:-len(".meta")]
+        if any(rel == p or rel.startswith(p.rstrip("/") + "/") for p in paths):
+            names += [k for k, v in json.load(open(meta))["exit_code_by_key"].items()
+                      if STATUS.get(v) in ("survived", "no_tests")]
+    return names
+
+
+def refresh_tests(work, paths, tests, env):
+    """Bring the checkout's tests into the scratch tree, keeping mutmut's record of the old ones.
+
+    mutmut resets every verdict when its test selection changes; here the selection only grows (the same
+    files and new ones), so the recorded test -> function map stays true: its fingerprint is re-pinned and
+    mutmut collects the new tests' stats incrementally, as it does for any test it has not seen. Returns the
+    test ids mutmut knew before."""
+    shutil.rmtree(os.path.join(work, "tests"))
+    shutil.copytree(os.path.join(ROOT, "tests"), os.path.join(work, "tests"),
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc", ".pytest_cache"))
+    write_config(work, paths, tests)
+    fingerprint = subprocess.run(
+        [sys.executable, "-c", "import json; from mutmut.configuration import config; "
+                               "print(json.dumps(config().config_fingerprint()))"],
+        cwd=work, env=env, capture_output=True, text=True, check=True).stdout
+    stats_path = os.path.join(work, "mutants", "mutmut-stats.json")
+    stats = json.load(open(stats_path))
+    stats["config_fingerprint"] = json.loads(fingerprint)
+    # the whole test -> function map again, if an earlier rerun narrowed it to its new tests (mutmut rewrites
+    # its stats file, so the whole map is kept beside it)
+    whole = os.path.join(work, "mutants", "all-tests-by-function.json")
+    if os.path.exists(whole):
+        recorded = json.load(open(whole))
+        for name, t in stats["tests_by_mangled_function_name"].items():
+            recorded[name] = sorted(set(recorded.get(name, [])) | set(t))
+        stats["tests_by_mangled_function_name"] = recorded
+    with open(stats_path, "w") as stream:
+        json.dump(stats, stream)
+    return set(stats["duration_by_test"])
+
+
+def keep_only_new_tests(work, old_tests):
+    """Map each function to the tests it gained only: a survivor passed every old test already, so it is
+    killed now exactly when a new test fails on it (the tests are deterministic), and running the old ones
+    again would only cost time."""
+    stats_path = os.path.join(work, "mutants", "mutmut-stats.json")
+    stats = json.load(open(stats_path))
+    with open(os.path.join(work, "mutants", "all-tests-by-function.json"), "w") as stream:
+        json.dump(stats["tests_by_mangled_function_name"], stream)
+    stats["tests_by_mangled_function_name"] = {
+        name: sorted(set(t) - old_tests) for name, t in stats["tests_by_mangled_function_name"].items()}
+    with open(stats_path, "w") as stream:
+        json.dump(stats, stream)
+    return {name for name, t in stats["tests_by_mangled_function_name"].items() if t}
+
+
+def summarize(work, paths, seconds, tests, command):
+    """Counts per module from mutmut's per-file records (<work>/mutants/<file>.meta)."""
+    modules, survivors = {}, []
+    for pkg in PACKAGES:
+        for meta in sorted(glob.glob(os.path.join(work, "mutants", pkg, "**", "*.py.meta"), recursive=True)):
+            rel = os.path.relpath(meta, os.path.join(work, "mutants"))[:-len(".meta")]
+            if not any(rel == p or rel.startswith(p.rstrip("/") + "/") for p in paths):
+                continue
+            codes = json.load(open(meta))["exit_code_by_key"]
+            if not codes:
+                continue
+            counts = dict.fromkeys(("mutants", "killed", "timeout", "survived", "equivalent", "no_tests",
+                                    "skipped", "not_checked", "other"), 0)
+            for name, code in sorted(codes.items()):
+                status = STATUS.get(code, "other")
+                counts["mutants"] += 1
+                if status == "survived" and name in EQUIVALENT:
+                    status = "equivalent"
+                counts[status] += 1
+                if status in ("survived", "no_tests"):
+                    survivors.append({"mutant": name, "status": status})
+            counts["score"] = _score(counts)
+            modules[_module_of(rel)] = counts
+    total = {k: sum(m[k] for m in modules.values()) for k in next(iter(modules.values()), {}) if k != "score"}
+    total["score"] = _score(total) if total else None
+    return {"tool": f"mutmut {_mutmut_version()}", "command": command, "paths": paths, "tests": tests,
+            "run_time_s": None if seconds is None else round(seconds, 1), "modules": modules, "total": total,
+            "equivalent": {k: v for k, v in EQUIVALENT.items()
+                           if any(k.startswith(_module_of(p.rstrip("/")) + ".") for p in paths)},
+            "survivors": survivors,
+            "score_rule": "(killed + timeout) / (mutants - equivalent - skipped - not checked); 'no tests' and "
+                          "survivors count against it"}
+
+
+def _score(c):
+    den = c["mutants"] - c["equivalent"] - c["skipped"] - c["not_checked"]
+    return round((c["killed"] + c["timeout"]) / den, 4) if den else None
+
+
+def _mutmut_version():
+    from importlib.metadata import version
+    return version("mutmut")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--paths", nargs="+", default=[p + "/" for p in PACKAGES],
+                        help="packages (loads/) or files (analysis/io.py) to mutate")
+    parser.add_argument("--out", default=os.path.join(ROOT, "results", "mutation.json"))
+    parser.add_argument("--work", default=os.path.join(ROOT, "results", "mutation-work"))
+    parser.add_argument("--max-children", type=int, default=1)
+    parser.add_argument("--keep", action="store_true", help="reuse the scratch tree and mutmut's results so far")
+    parser.add_argument("--summary-only", action="store_true", help="summarize the scratch tree's results")
+    parser.add_argument("--rerun-survivors", action="store_true",
+                        help="after adding tests: bring them into the scratch tree and rerun its survivors only")
+    args = parser.parse_args(argv)
+    paths = [os.path.normpath(p) + ("/" if p.endswith("/") else "") for p in args.paths]
+    for p in paths:
+        if not os.path.exists(os.path.join(ROOT, p)) or p.split("/")[0] not in PACKAGES:
+            parser.error(f"{p}: not a package or file under {', '.join(PACKAGES)}")
+    packages = sorted({p.split("/")[0] for p in paths})
+    tests = test_files_for(packages)
+    mutmut = os.path.join(os.path.dirname(sys.executable), "mutmut")
+    command = f"{mutmut} run --max-children {args.max_children}"
+    start = time.monotonic()
+    # one core means one thread too: numpy's BLAS would otherwise spread each mutant's tests over all cores
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    if not args.summary_only:
+        names = []
+        if args.rerun_survivors:
+            names = survivors_of(args.work, paths)
+            old_tests = refresh_tests(args.work, paths, tests, env)
+            print(f"rerunning {len(names)} survivors against the tests added since (in {args.work})", flush=True)
+            if names:   # the first one, with every test: mutmut records the new tests' stats on the way
+                rc = subprocess.run(command.split() + names[:1], cwd=args.work, env=env).returncode
+                if rc != 0:
+                    print(f"mutmut exited {rc}", file=sys.stderr)
+                    return rc
+                gained = keep_only_new_tests(args.work, old_tests)
+                # a survivor whose function no new test calls stays what it was
+                names = [n for n in names[1:] if n.rsplit("__mutmut_", 1)[0] in gained]
+                print(f"{len(names)} of them in functions that new tests call", flush=True)
+        elif not (args.keep and os.path.isdir(args.work)):
+            make_work_tree(args.work, paths, tests)
+        if not args.rerun_survivors:
+            print(f"mutating {' '.join(paths)} against {len(tests)} test files (in {args.work})", flush=True)
+        rc = subprocess.run(command.split() + names, cwd=args.work, env=env).returncode if names or \
+            not args.rerun_survivors else 0
+        if rc != 0:
+            print(f"mutmut exited {rc}", file=sys.stderr)
+            return rc
+    summary = summarize(args.work, paths, None if args.summary_only else time.monotonic() - start, tests, command)
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with open(args.out, "w") as stream:
+        json.dump(summary, stream, indent=1)
+    print(f"{'module':34s} {'mutants':>7s} {'killed':>6s} {'timeout':>7s} {'surv':>5s} {'equiv':>5s} "
+          f"{'notest':>6s} {'unrun':>6s} {'score':>6s}")
+    for name, c in list(summary["modules"].items()) + [("total", summary["total"])]:
+        score = "-" if c.get("score") is None else f"{100 * c['score']:.1f}%"
+        print(f"{name:34s} {c['mutants']:7d} {c['killed']:6d} {c['timeout']:7d} {c['survived']:5d} "
+              f"{c['equivalent']:5d} {c['no_tests']:6d} {c['not_checked']:6d} {score:>6s}")
+    if summary["run_time_s"] is not None:
+        print(f"run time {summary['run_time_s']:.0f} s")
+    print(f"summary: {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
