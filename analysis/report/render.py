@@ -48,8 +48,8 @@ def build_document(results_dir, with_figures=True):
     status, statuses = status_rows(tree, ours)
     blocks.append(("h2", "Status: does our study reproduce the paper?"))
     blocks.append(("table", STATUS_HEADERS, status))
-    blocks.append(("p", STATUS_RULE + " README.md's status table is written by hand; this one is computed from the "
-                        "results below."))
+    blocks.append(("p", STATUS_RULE + " This table is computed from the results below; README.md's status table "
+                        "applies the same rule to the study's results, with the reason for each status."))
     kinds = extras.get("speed_load_kinds") or {}
     kind_text = (", ".join(f"{v} km/h: {k or MISSING}" for v, k in kinds.items()) if kinds else
                  f"the speed results are {MISSING}")
