@@ -135,3 +135,10 @@ def test_the_readme_links_every_docs_page_and_only_pages_that_exist():
     pages = {f"docs/{name}" for name in os.listdir(DOCS) if name.endswith(".md")}
     unlinked = sorted(pages - linked)
     assert not unlinked, f"docs pages the README does not link: {unlinked}"
+
+
+def test_the_readmes_links_into_the_report_name_sections_it_makes():
+    from analysis.report.prose import GROUPS
+    anchors = re.findall(r"\(report/index\.html#([\w-]+)\)", "\n".join(readme_lines()))
+    assert anchors, "the status table links each experiment's section of the report"
+    assert set(anchors) <= {group for group, _ in GROUPS}

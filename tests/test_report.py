@@ -596,3 +596,13 @@ def test_every_row_names_where_its_number_comes_from(built):
     for name in named:
         module, _, attr = name.rpartition(".")
         assert hasattr(importlib.import_module(module), attr), name
+
+
+def test_each_experiments_section_is_a_link_target_in_both_outputs(built):
+    # README's status table links report/index.html#<experiment>: each status experiment's section has that id
+    from analysis.report.status import EXPERIMENTS
+    md, page, _ = built
+    for name, *_ in EXPERIMENTS:
+        assert page.count(f'id="{name}"') == 1, name
+        assert md.count(f'<a id="{name}"></a>') == 1, name
+    assert re.search(r'<h3 id="specimen">Uniaxial compression', page)

@@ -122,17 +122,18 @@ def comparison_tables(tree, ours):
 
     Returns
     -------
-    list of (title, rows)
-        ``rows``: lists of cells in the order of ``HEADERS``.
+    list of (title, rows, anchor)
+        ``rows``: lists of cells in the order of ``HEADERS``; ``anchor``: the group's name, the section's
+        link target (``report/index.html#specimen``; README's status table links to it).
     """
     tables = []
     for group, title in GROUPS:
         rows = [number_row(tree, k, e, ours[k]) for k, e in PAPER.items() if e["group"] == group]
         rows += [trend_row(tree, k, t, ours) for k, t in TRENDS.items() if t["group"] == group]
-        tables.append((title, rows))
+        tables.append((title, rows, group))
     derived = derived_values()
     tables.append(("Derived from the paper's published fits (not printed in the paper)",
-                   [number_row(tree, k, e, ours[k]) for k, e in derived.items()]))
+                   [number_row(tree, k, e, ours[k]) for k, e in derived.items()], "derived"))
     return tables
 
 

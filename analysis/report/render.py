@@ -34,7 +34,7 @@ def build_document(results_dir, with_figures=True):
     Returns
     -------
     blocks : list of tuple
-        ("h1"|"h2"|"h3"|"p"|"warn", text), ("ul", items), ("table", headers, rows),
+        ("h1"|"h2"|"h3"|"p"|"warn", text), ("h3", text, anchor), ("ul", items), ("table", headers, rows),
         ("figure", Figure) or ("figure", Figure, "headline") (HTML: two a row).
     info : dict
         rows (id -> {paper, ours, unit, ...}), missing (ids), figures (count), warnings.
@@ -83,8 +83,8 @@ def build_document(results_dir, with_figures=True):
     blocks.append(("p", "Δ = ours - paper in the row's unit; Δ % relative to the paper's value. Trend rows give the "
                         "paper's claim with its own numbers and whether ours show the same trend."))
     info_rows = {}
-    for title, rows in comparison_tables(tree, ours):
-        blocks.append(("h3", title))
+    for title, rows, anchor in comparison_tables(tree, ours):
+        blocks.append(("h3", title, anchor))
         blocks.append(("table", HEADERS, rows))
         for r in rows:
             info_rows[r[0]] = dict(zip(HEADERS[1:], r[1:]))
@@ -159,7 +159,8 @@ def render_markdown(blocks):
         elif kind == "h2":
             out.append(f"## {block[1]}\n")
         elif kind == "h3":
-            out.append(f"### {block[1]}\n")
+            anchor = f'<a id="{block[2]}"></a>' if len(block) > 2 else ""
+            out.append(f"### {block[1]}{anchor}\n")
         elif kind == "p":
             out.append(f"{block[1]}\n")
         elif kind == "warn":
@@ -203,7 +204,8 @@ def render_html(blocks):
     for block in blocks:
         kind = block[0]
         if kind in ("h1", "h2", "h3"):
-            out.append(f"<{kind}>{esc(block[1])}</{kind}>")
+            anchor = f' id="{esc(block[2])}"' if len(block) > 2 else ""
+            out.append(f"<{kind}{anchor}>{esc(block[1])}</{kind}>")
         elif kind == "p":
             out.append(f"<p>{esc(block[1])}</p>")
         elif kind == "warn":
