@@ -32,6 +32,9 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PACKAGES = ("analysis", "loads", "calibration")
+# Tests of the source text itself (file lengths, import lines, one sys.path line): mutmut's copy of a mutated
+# module is its trampolined rewrite, many times longer, so these fail on every mutant and tell nothing.
+SOURCE_TEXT_TESTS = ("tests/test_layout.py",)
 # what the tests read besides the packages (copied into the scratch tree as they are)
 ALSO_COPY = ("lib", "yade_scripts", "docs", ".ci", "Makefile", "README.md", "CHANGELOG.md")
 # mutmut's exit codes (mutmut/stats.py) grouped as the summary counts them
@@ -101,6 +104,8 @@ def test_files_for(packages, root=ROOT):
     out = []
     for path in sorted(glob.glob(os.path.join(root, "tests", "test_*.py"))):
         text = open(path).read()
+        if os.path.relpath(path, root) in SOURCE_TEXT_TESTS:
+            continue
         if direct.search(text) or (lib_use is not None and lib_use.search(text)):
             out.append(os.path.relpath(path, root))
     return out
