@@ -15,7 +15,12 @@ RESULTS := results
 # Run names and summary paths: analysis/layout.py, which reads the run names from the sweep tables. Expanded
 # when a recipe runs (after deps has installed python3), and a make error if it answers nothing. It needs only
 # the standard library, so any python3 serves (PY may be a stand-in: tests/test_study_schedule.py).
-layout = $(or $(shell python3 -m analysis.layout $(1)),$(error python3 -m analysis.layout $(1) answered nothing))
+# Each question is asked once per make process (a recipe may name the same run list several times); `$\` at a
+# line's end joins it to the next without a space (an answer is a run name: run_name=$(RATE_FAST_RUN)).
+layout = $(or $(layout_answer.$(subst $(space),_,$(1))),$(eval layout_answer.$(subst $(space),_,$(1)) := \
+    $(or $(shell python3 -m analysis.layout $(1)),$(error python3 -m analysis.layout $(1) answered nothing)))$\
+    $(layout_answer.$(subst $(space),_,$(1))))
+space := $(subst ,, )
 
 .PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench residual-survey calibrate-bayes gl-venv mutation mut-venv mutation-yade lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
 
