@@ -8,9 +8,6 @@ import pytest
 
 from conftest import _ok, requires_yade, run_yade
 
-SLEEPER_SECTION_M2 = 0.5 * (0.32 + 0.20) * 0.23  # lib/bed.py's type III sleeper: bottom, top width, height
-BURIED_M = 0.185
-
 
 @pytest.fixture(scope="module")
 def bodies(smoke):
@@ -47,7 +44,9 @@ def test_each_layer_weighs_its_declared_bulk_density_over_its_area_times_t(bodie
     assert mass["subgrade"] == pytest.approx(cal["subgrade_bulk_density_kg_m3"] * length * lv["subgrade_top"] * t,
                                              rel=1e-9)
     # the ballast: to the crib level, less the sleepers' buried sections (a tapered section read as its mean width)
-    area = length * (lv["ballast_top"] - lv["asphalt_top"]) - len(bodies["sleeper_x_m"]) * SLEEPER_SECTION_M2 * BURIED_M / 0.23
+    s = bodies["sleeper"]
+    buried = 0.5 * (s["bottom_width_m"] + s["top_width_m"]) * s["buried_depth_m"]
+    area = length * (lv["ballast_top"] - lv["asphalt_top"]) - len(bodies["sleeper_x_m"]) * buried
     assert mass["ballast"] == pytest.approx(cal["ballast_bulk_density_kg_m3"] * area * t, rel=1e-9)
     assert bodies["sleepers"] == pytest.approx([cal["sleeper_mass_per_length_kg_m"] * t] * len(bodies["sleepers"]),
                                                rel=1e-12)

@@ -1,7 +1,7 @@
 """Read a saved bed's bodies for tests/test_bed_bodies.py (run under yade: yade -n -x this bed_file=...).
 
 Prints one JSON line: per layer each body's mass (kg) and plane area (m^2, a sphere pi r^2, a clump its
-members' union, lib/shapes.area_moments), the sleepers' masses, the gravity vector, and the walls'
+members' union, lib/shapes.area_moments), the sleepers' masses and section, the gravity vector, and the walls'
 mean contact force over ``steps`` steps of the bed left at rest. Reads only; writes nothing.
 """
 import json
@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 from yade import O  # noqa: E402
 from yade.wrapper import NewtonIntegrator  # noqa: E402
 
-from lib import bed_check, shapes  # noqa: E402
+from lib import bed, bed_check, shapes  # noqa: E402
 
 args = dict(a.split("=", 1) for a in sys.argv[1:])
 info = bed_check.load(args["bed_file"])
@@ -50,4 +50,7 @@ print("BODIES " + json.dumps({
     "walls": {str(w): {"pos": list(O.bodies[w].state.pos), "force_N": list(force[w] / steps)} for w in walls},
     "length_m": info["length_m"], "thickness_m": info["thickness_m"], "levels": info["levels"],
     "bed_cal": info["bed_cal"], "sleeper_x_m": info["sleeper_x_m"],
+    # the builder's sleeper section (lib/bed.py): its one home
+    "sleeper": {"bottom_width_m": bed.SLEEPER_BOTTOM_WIDTH_M, "top_width_m": bed.SLEEPER_TOP_WIDTH_M,
+                "height_m": bed.SLEEPER_HEIGHT_M, "buried_depth_m": bed.BURIED_DEPTH_M},
 }))
