@@ -28,6 +28,13 @@ nu = lib.bed.lysmer_drag_nu(rho, M, t, boundary_damping), exactly as the bed's
 absorbing bands (0.8 is the paper's value). ``bottom_wall=False`` removes the wall:
 the bottom row is then a free end and the band alone is the boundary (with one
 row, the Lysmer-Kuhlemeyer construction proper: a check of the drag coefficient).
+``viscous_spring=True``: the boundary of the track runs (lib/boundary.py, the same function): the
+bottom row's wall contacts become springs alpha G A / R (R = ``spring_distance_m``) and the bottom
+row gets the Lysmer dashpot at ``boundary_damping``; no band.
+
+Pulse. ``pulse_shape="half_sine"``: the top row's velocity is v0 sin(pi t / T) over T (one-signed:
+its spectrum peaks at 0 Hz); ``"sine_cycle"``: v0 sin(2 pi t / T), one whole period, no mean, its
+energy around 1 / T (for ``pulse_length_m`` = Vp / 40 Hz, the 30-50 Hz of the bed's spectra).
 
 Measurement. A PyRunner every ``sample_steps`` steps records the kinetic energy
 (translation and rotation) of the spheres whose centres lie in the measuring
@@ -72,6 +79,9 @@ readParamsFromTable(
     thickness_m=0.04,  # declared out-of-plane thickness t
     ks_kn=0.5,  # tangential / normal contact stiffness (CohFrictMat poisson)
     boundary_damping=0.0,  # 0 = rigid wall, no band; > 0 = band drag as this fraction of the Lysmer dashpot (paper: 0.8)
+    viscous_spring=False,  # True: the track runs' viscous-spring boundary (lib/boundary.py) on the bottom row
+    spring_distance_m=1.0,  # R of the boundary springs alpha G A / R (the bed: the sleepers' base above the bottom, ~1 m)
+    pulse_shape="half_sine",  # "half_sine" (one-signed velocity pulse) or "sine_cycle" (one whole period)
     bottom_wall=True,  # False: no wall, the bottom row is a free end (the band alone is the boundary; a check of the dashpot itself)
     band_width_m=0.06,  # spheres whose centre is within this distance of the wall face are in the band (~3 diameters)
     pulse_velocity_m_s=0.05,  # peak downward velocity v0 of the driven top row
@@ -84,7 +94,7 @@ readParamsFromTable(
 )
 from yade.params import table
 
-from lib import bed
+from lib import bed, boundary
 from lib import params as lp
 from lib import results
 
@@ -96,6 +106,11 @@ def validate(p):
     lp.positive(p, "radius_m", "modulus_Pa", "bulk_density_kg_m3", "thickness_m", "band_width_m",
                 "pulse_velocity_m_s", "pulse_length_m", "dt_safety")
     lp.non_negative(p, "ks_kn", "boundary_damping")
+    lp.positive(p, "spring_distance_m")
+    lp.choice(p, "pulse_shape", ("half_sine", "sine_cycle"))
+    lp.require(isinstance(p["viscous_spring"], bool), "viscous_spring", f"must be True or False, got {p['viscous_spring']!r}")
+    lp.require(not p["viscous_spring"] or (p["bottom_wall"] and p["boundary_damping"] > 0), "viscous_spring",
+               "needs bottom_wall=True (the springs are its contacts) and boundary_damping > 0 (the dashpots)")
     lp.require(isinstance(p["bottom_wall"], bool), "bottom_wall", f"must be True or False, got {p['bottom_wall']!r}")
     lp.require(p["dt_safety"] < 1.0, "dt_safety", f"must be < 1, got {p['dt_safety']}")
     lp.require(isinstance(p["out_json"], str) and p["out_json"].endswith(".json"), "out_json",
@@ -169,7 +184,8 @@ if p["bottom_wall"]:
     wall = O.bodies.append(utils.box((width / 2, -0.5 * a, 0), (width / 2 + a, 0.5 * a, 2 * R), fixed=True,
                                      material=wall_mat))
 
-band = [i for i in spheres if O.bodies[i].state.pos[1] <= p["band_width_m"]] if p["boundary_damping"] > 0 else []
+band = ([i for i in spheres if O.bodies[i].state.pos[1] <= p["band_width_m"]]
+        if p["boundary_damping"] > 0 and not p["viscous_spring"] else [])
 nu = bed.lysmer_drag_nu(rho, M, t, p["boundary_damping"]) if band else 0.0
 y1, y2 = p["window_fraction"][0] * height, p["window_fraction"][1] * height
 y_mid = 0.5 * (y1 + y2)
@@ -185,6 +201,7 @@ ig2_bs = Ig2_Box_Sphere_ScGeom6D(interactionDetectionFactor=1.05)
 bo1 = Bo1_Sphere_Aabb(aabbEnlargeFactor=1.05)
 pulse_T = p["pulse_length_m"] / vp
 v0 = p["pulse_velocity_m_s"]
+cycles = 0.5 if p["pulse_shape"] == "half_sine" else 1.0
 samples = {"t": [], "window": [], "lower": [], "upper": []}
 clock = {"t0": 0.0}  # time of the pulse start (after the bonding step)
 
@@ -201,8 +218,9 @@ def drive():
     """Prescribed half-sine velocity of the top row (leapfrog: the velocity of the coming half step)."""
     tm = O.time - clock["t0"] + 0.5 * O.dt
     if tm < pulse_T:
+        v = -v0 * math.sin(cycles * 2 * math.pi * tm / pulse_T)
         for i in driven:
-            O.bodies[i].state.vel = (0, -v0 * math.sin(math.pi * tm / pulse_T), 0)
+            O.bodies[i].state.vel = (0, v, 0)
     else:
         for i in driven:
             O.bodies[i].state.blockedDOFs = "zXY"
@@ -240,6 +258,10 @@ expected = (p["nx"] - 1) * p["ny"] + p["nx"] * (p["ny"] - 1) + (p["nx"] if p["bo
 if bonds != expected:
     print(f"pulse_reflection: {bonds} bonds, expected {expected} (lattice plus wall)", file=sys.stderr)
     sys.exit(3)
+tied = None
+if p["viscous_spring"]:
+    tied = boundary.tie_outer_row({"bottom": (wall, 0, width, p["spring_distance_m"])}, {i: "column" for i in spheres},
+                                  {"column_bulk_density_kg_m3": rho, "column_modulus_Pa": M}, t, p["boundary_damping"])
 clock["t0"] = O.time
 for series in samples.values():
     series.clear()
@@ -286,6 +308,7 @@ summary = {
     "t_split_s": t_split,
     "t_end_s": O.time - clock["t0"],
     "kn_N_m": kn, "young_Pa": young, "sphere_mass_kg": mass,
+    "viscous_spring": tied,
     "band_spheres": len(band), "band_rows": len(band) // p["nx"], "nu_Pa_s": nu,
     "band_drag_per_sphere_N_s_m": 6 * math.pi * nu * R,
     "lysmer_dashpot_per_sphere_N_s_m": rho * vp * a * t,
