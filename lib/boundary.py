@@ -17,12 +17,13 @@ run starts) is tied to the wall by
   reflects a share |r|^2 = ((1 - d)^2 + q^2) / ((1 + d)^2 + q^2) of the energy at angular frequency
   omega, q = K / (omega rho Vp A) (:func:`reflected_energy_ratio`): the softer the spring, the less.
 
-A is the body's share of the wall (its tributary length along it times the slice thickness t), so
-the dashpots and springs of a wall add up to those of the whole wall. The dashpots are YADE
+A is a body's share of the wall (its tributary length along it times the slice thickness t): the
+springs share it among the contacts, the dashpots among the contacts and the bodies just off the
+wall (:data:`NEAR_REACH`), so the dashpots and springs of a wall add up to those of the whole wall. The dashpots are YADE
 LinearDragEngines (F = -6 pi nu R v on a sphere; a clump member passes its force to its clump),
 which drag every component of the velocity alike: tangentially they are rho Vp A where a Lysmer
 boundary has rho Vs A (Vp / Vs = sqrt(3) at Poisson's ratio 0.25), which reflects ~3 % of a shear
-wave's energy at d = 0.8. The springs are the wall contacts' own stiffnesses (kn = K, ks = ks/kn x K
+wave's energy at d = 0.8. The springs are the wall contacts' own stiffnesses (kn = K_N, ks = K_T
 at the bottom; the end walls are frictionless: symmetry planes along the track, free vertically).
 Nothing runs in Python in the steps.
 
@@ -34,6 +35,16 @@ import math
 # 3-D; we take 1.0 / 0.5, the plane values used with the same construction. At the frequencies the study
 # reads the spring decides little (q < 0.4 above 30 Hz on the study's beds, docs/bed.md).
 ALPHA_NORMAL, ALPHA_TANGENTIAL = 1.0, 0.5
+# An explicit dashpot on a body of mass m is stable for c dt / m < 2 (with its contacts' springs, less);
+# a body whose share of the wall is wide against its size would exceed it (a small stone where few touch
+# an end wall at smoke resolution reached 3 and blew up). Each dashpot is held to this fraction, and the
+# share of the wall's Lysmer impedance actually delivered is reported (``lysmer_share``).
+DRAG_STABILITY = 0.5
+# The dashpots also go to the bodies whose surface is within this gap of a wall without touching it, as
+# a fraction of the touching bodies' mean radius: they fill the stretches between the few contacts on an
+# end wall. Half a radius: the bodies leaning on the outer row, not a second row (a lattice's second row
+# is two radii off), a band far thinner than the waves the study reads (~0.3 m at 1 kHz in the ballast).
+NEAR_REACH = 0.5
 POISSON = 0.25  # the layers' Poisson ratio for G from the P-wave modulus (the bed declares M only)
 BOUNDARY_KINDS = ("viscous_spring", "bands")  # track runs: the boundary; "bands": the bed's own absorbing bands
 
@@ -72,6 +83,33 @@ def reflected_energy_ratio(damping, q):
     return ((1 - damping) ** 2 + q * q) / ((1 + damping) ** 2 + q * q)
 
 
+PULSE_CYCLES = {"half_sine": 0.5, "sine_cycle": 1.0}  # pulse_reflection.py's pulses: v0 sin(2 pi c t / T) on [0, T]
+
+
+def pulse_reflected_energy_ratio(damping, q_ref, f_ref_hz, duration_s, shape="half_sine"):
+    """Energy share a viscous-spring boundary sends back of a whole pulse (1): |r|^2 over its spectrum.
+
+    The pulse is v0 sin(2 pi c t / T) on [0, T] (c from :data:`PULSE_CYCLES`); its energy at each
+    frequency is |V(f)|^2, and the boundary reflects :func:`reflected_energy_ratio` of it, with
+    q(f) = q_ref f_ref / f (the spring's q falls as 1 / f). Returns the |V|^2-weighted mean of |r|^2.
+    A half-sine's spectrum peaks at 0 Hz, where the spring reflects all: it reflects more than one
+    whole period of the same T.
+    """
+    import numpy as np
+
+    if duration_s <= 0 or f_ref_hz <= 0:
+        raise ValueError(f"duration and reference frequency must be > 0, got {duration_s} s, {f_ref_hz} Hz")
+    if shape not in PULSE_CYCLES:
+        raise ValueError(f"unknown pulse shape {shape!r}: one of {sorted(PULSE_CYCLES)}")
+    n = 256  # samples over the pulse; zero-padded 256 x for a fine frequency grid down to ~0 Hz
+    t = (np.arange(n) + 0.5) * duration_s / n
+    spectrum = np.abs(np.fft.rfft(np.sin(2 * np.pi * PULSE_CYCLES[shape] * t / duration_s), n * 256)) ** 2
+    f = np.fft.rfftfreq(n * 256, duration_s / n)[1:]
+    q = q_ref * f_ref_hz / f
+    r2 = ((1 - damping) ** 2 + q * q) / ((1 + damping) ** 2 + q * q)
+    return float(np.sum(r2 * spectrum[1:]) / np.sum(spectrum[1:]))
+
+
 def tributary_widths(positions_m, low_m, high_m):
     """Each point's share (m) of the segment [low, high]: half-way to its neighbours, the ends to the bounds.
 
@@ -88,6 +126,13 @@ def tributary_widths(positions_m, low_m, high_m):
     for rank, k in enumerate(order):
         widths[k] = cuts[rank + 1] - cuts[rank]
     return widths
+
+
+def stable_dashpot_N_s_m(dashpot, mass_kg, dt_s, limit=DRAG_STABILITY):
+    """The dashpot (N s/m) held to ``limit`` x m / dt, the explicit integration's stable range for a drag."""
+    if mass_kg <= 0 or dt_s <= 0:
+        raise ValueError(f"mass and dt must be > 0, got {mass_kg} kg, {dt_s} s")
+    return min(dashpot, limit * mass_kg / dt_s)
 
 
 def drag_bins(nus, tolerance=0.01):
@@ -108,15 +153,37 @@ def drag_bins(nus, tolerance=0.01):
     return [(math.sqrt(nus[b[0]] * nus[b[-1]]), b) for b in bins]
 
 
-def tie_outer_row(walls, layer_of, bed_cal, thickness_m, damping, alpha=(ALPHA_NORMAL, ALPHA_TANGENTIAL)):
+def _near_row(wall, along, touching, layer_of, reach):
+    """Bodies (members) within ``reach`` (m) of the wall's face that do not touch it: [(None, id, layer, position)]."""
+    from yade import O
+
+    box = O.bodies[wall]
+    normal = 1 - along
+    side = 1.0 if touching[0][0].geom.contactPoint[normal] > box.state.pos[normal] else -1.0
+    face = box.state.pos[normal] + side * box.shape.extents[normal]
+    members = {o for _, o, _, _ in touching}
+    near = []
+    for body in O.bodies:
+        if body is None or body.id in members or not hasattr(body.shape, "radius"):
+            continue
+        owner = body.clumpId if body.isClumpMember else body.id
+        gap = side * (body.state.pos[normal] - face) - body.shape.radius
+        if owner in layer_of and 0 < gap <= reach:
+            near.append((None, body.id, layer_of[owner], float(body.state.pos[along])))
+    return near
+
+
+def tie_outer_row(walls, layer_of, bed_cal, thickness_m, damping, alpha=(ALPHA_NORMAL, ALPHA_TANGENTIAL), reach=NEAR_REACH):
     """Give the bodies touching each wall their dashpot and spring (run under yade).
 
     ``walls``: {name: (wall body id, axis along the wall (0 = x, 1 = y), covered length (m) or None
     for up to the highest contact, distance R (m) from the load)}; ``layer_of``: {body or clump id:
     layer}, whose ``<layer>_bulk_density_kg_m3`` and ``<layer>_modulus_Pa`` ``bed_cal`` gives. The
-    wall contacts' stiffnesses become the springs (their ks / kn kept); the dashpots are
-    LinearDragEngines inserted before the integrator, one per bin of equal drag (:func:`drag_bins`).
-    Returns the record of :func:`set_viscous_spring_boundary`.
+    wall contacts' stiffnesses become the springs (kn, ks from alpha); the dashpots go to them and to
+    the bodies within ``reach`` x the contacts' mean radius of the wall's face (:data:`NEAR_REACH`); they are
+    LinearDragEngines inserted before the integrator, one per bin of equal drag (:func:`drag_bins`),
+    each held to its body's stable range at the scene's dt (:func:`stable_dashpot_N_s_m`: call this
+    once dt is fixed). Returns the record of :func:`set_viscous_spring_boundary`.
     """
     from yade import O
     from yade.wrapper import LinearDragEngine, NewtonIntegrator
@@ -136,23 +203,32 @@ def tie_outer_row(walls, layer_of, bed_cal, thickness_m, damping, alpha=(ALPHA_N
             record["walls"][name] = {"bodies": 0}
             continue
         high = covered if covered is not None else max(p + O.bodies[o].shape.radius for _, o, _, p in touching)
-        widths = tributary_widths([p for *_, p in touching], 0.0, high)
-        springs = impedance = 0.0
-        for (inter, other, layer, _), width in zip(touching, widths):
-            rho, modulus = bed_cal[f"{layer}_bulk_density_kg_m3"], bed_cal[f"{layer}_modulus_Pa"]
-            area = width * thickness_m
-            k_n = spring_N_m(modulus, area, distance, alpha[0])
-            ratio = inter.phys.ks / inter.phys.kn if inter.phys.kn > 0 else 0.0
-            inter.phys.kn, inter.phys.ks = k_n, ratio * k_n
+        mean_r = sum(O.bodies[o].shape.radius for _, o, _, _ in touching) / len(touching)
+        near = _near_row(wall, along, touching, layer_of, reach * mean_r)
+        # the springs share the wall among the contacts, the dashpots among the contacts and the bodies
+        # just off the wall (few clumps touch an end wall: a contact's share alone would be wide)
+        spring_widths = tributary_widths([p for *_, p in touching], 0.0, high)
+        dashpot_widths = tributary_widths([p for *_, p in touching] + [p for *_, p in near], 0.0, high)
+        springs = impedance = delivered = 0.0
+        for (inter, _, layer, _), width in zip(touching, spring_widths):
+            modulus, area = bed_cal[f"{layer}_modulus_Pa"], width * thickness_m
+            inter.phys.kn = spring_N_m(modulus, area, distance, alpha[0])
+            inter.phys.ks = spring_N_m(modulus, area, distance, alpha[1])
+            springs += inter.phys.kn
+        for (_, other, layer, _), width in zip(touching + near, dashpot_widths):
+            rho, modulus, area = bed_cal[f"{layer}_bulk_density_kg_m3"], bed_cal[f"{layer}_modulus_Pa"], width * thickness_m
+            body = O.bodies[other]
+            owner = O.bodies[body.clumpId] if body.isClumpMember else body
+            c = stable_dashpot_N_s_m(dashpot_N_s_m(rho, modulus, area, damping), owner.state.mass, O.dt)
             drag_ids.append(other)
-            drag_nus.append(drag_nu_Pa_s(dashpot_N_s_m(rho, modulus, area, damping), O.bodies[other].shape.radius))
-            springs, impedance = springs + k_n, impedance + dashpot_N_s_m(rho, modulus, area, 1.0)
+            drag_nus.append(drag_nu_Pa_s(c, body.shape.radius))
+            impedance, delivered = impedance + dashpot_N_s_m(rho, modulus, area, 1.0), delivered + c
         # a body that touches the wall later gets a contact of about the outer row's mean stiffness
         # (Ip2: kn ~ 2 E r for a sphere on a box), not the rigid wall's
-        mean_r = sum(O.bodies[o].shape.radius for _, o, _, _ in touching) / len(touching)
         O.bodies[wall].material.young = springs / len(touching) / (2 * mean_r)
-        record["walls"][name] = {"bodies": len(touching), "distance_m": distance, "covered_m": high,
-                                 "springs_N_m": springs, "dashpots_N_s_m": damping * impedance,
+        record["walls"][name] = {"bodies": len(touching), "near_bodies": len(near), "distance_m": distance, "covered_m": high,
+                                 "springs_N_m": springs, "dashpots_N_s_m": delivered,
+                                 "lysmer_share": delivered / (damping * impedance) if damping > 0 else 1.0,
                                  "q_at_30Hz": springs / (2 * math.pi * 30.0 * impedance)}
     engines = list(O.engines)
     at = next(k for k, e in enumerate(engines) if isinstance(e, NewtonIntegrator))
@@ -175,7 +251,8 @@ def set_viscous_spring_boundary(info, bed_cal, damping=None, alpha=(ALPHA_NORMAL
     monitors take their start positions, and let the bed come to rest.
 
     Returns {"damping", "alpha", "walls": {name: {bodies, distance_m, covered_m, springs_N_m,
-    dashpots_N_s_m, q_at_30Hz}}, "drag_engines", "outer_row_bodies"}.
+    dashpots_N_s_m, lysmer_share, q_at_30Hz}}, "drag_engines", "outer_row_bodies"}; ``lysmer_share`` is
+    the delivered dashpots over d rho Vp A of the wall (below 1 where the stability cap held some).
     """
     from yade import O
 

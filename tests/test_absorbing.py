@@ -11,6 +11,7 @@ import json
 import pytest
 
 from conftest import requires_yade, run_yade
+from lib import boundary
 
 pytestmark = requires_yade
 SCRIPT = "yade_scripts/pulse_reflection.py"
@@ -103,3 +104,58 @@ def test_bad_parameters_exit_2_naming_them(tmp_path, args, name):
     assert out.returncode == 2, out.stdout[-1000:] + out.stderr[-1000:]
     assert "bad parameter" in out.stderr and name in out.stderr
     assert not out_json.exists()
+
+
+# The track runs' boundary (lib/boundary.py): dashpots d rho Vp A and springs alpha G A / R on the outer
+# row. Its reflection at frequency f is ((1 - d)^2 + q^2) / ((1 + d)^2 + q^2), q = K / (2 pi f rho Vp A);
+# over a whole pulse, the same weighted by the pulse's energy spectrum (boundary.pulse_reflected_energy_ratio).
+# Whole-period pulses (no mean velocity, so the window holds all of the reflection): a long one, 40 Hz in
+# a column of the bed's subgrade (4.44 m of 0.1 m spheres), and a short one, ~1.1 kHz (0.2 m of 0.02 m).
+LONG = ["nx=4", "ny=140", "radius_m=0.05", "modulus_Pa=6e7", "bulk_density_kg_m3=1900", "pulse_length_m=4.4426"]
+# The lattice is not a continuum: a pulse 10 spacings long meets a boundary impedance off the chain's own
+# by a few per cent at its main frequency (the free-end dashpot above: +-0.02 on 0.012), so the measured
+# share is the theory's within this allowance.
+DISCRETE = 0.02
+
+
+def viscous_spring(folder, name, *extra):
+    run = pulse(folder, name, f"boundary_damping={PAPER_DAMPING}", "viscous_spring=True", 'pulse_shape="sine_cycle"', *extra)
+    wall = run["viscous_spring"]["walls"]["bottom"]
+    theory = boundary.pulse_reflected_energy_ratio(PAPER_DAMPING, wall["q_at_30Hz"], 30.0, run["pulse_duration_s"],
+                                                   "sine_cycle")
+    return run, wall, theory
+
+
+@pytest.fixture(scope="module")
+def springs(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("viscous_spring")
+    return {name: viscous_spring(folder, name, *extra) for name, extra in (
+        ("long", LONG), ("short", []), ("stiff", ["spring_distance_m=0.01"]))} | {
+        "rigid_long": pulse(folder, "rigid_long", *LONG, 'pulse_shape="sine_cycle"'),
+        "rigid_short": pulse(folder, "rigid_short", 'pulse_shape="sine_cycle"')}
+
+
+@pytest.mark.parametrize("name", ["long", "short"])
+def test_the_viscous_spring_boundary_reflects_what_its_impedance_says(springs, name):
+    run, wall, theory = springs[name]
+    rigid = springs[f"rigid_{name}"]["reflection_ratio"]
+    # the dashpots are the whole wall's Lysmer dashpot d rho Vp A, the springs alpha G A / R of it
+    rho, modulus = run["parameters"]["bulk_density_kg_m3"], run["parameters"]["modulus_Pa"]
+    area = run["parameters"]["nx"] * 2 * run["parameters"]["radius_m"] * run["parameters"]["thickness_m"]
+    assert wall["lysmer_share"] == pytest.approx(1.0)
+    assert wall["dashpots_N_s_m"] == pytest.approx(boundary.dashpot_N_s_m(rho, modulus, area, PAPER_DAMPING))
+    assert wall["springs_N_m"] == pytest.approx(boundary.spring_N_m(modulus, area, 1.0, boundary.ALPHA_NORMAL))
+    assert run["reflection_ratio"] == pytest.approx(theory, abs=DISCRETE)
+    # the issue's bound, and the factor on the bare wall from physics: theory + the lattice's allowance
+    assert run["reflection_ratio"] <= 0.2
+    assert run["reflection_ratio"] <= (theory + DISCRETE) * rigid, (run["reflection_ratio"], theory, rigid)
+
+
+def test_a_stiffer_spring_sends_more_back_as_the_theory_says(springs):
+    soft, _, soft_theory = springs["short"]
+    stiff, wall, stiff_theory = springs["stiff"]
+    # R 1 m -> 1 cm: the springs 100 x stiffer, q ~ 0.4 at the pulse's 1.1 kHz: about a third comes back
+    assert wall["q_at_30Hz"] == pytest.approx(100 * springs["short"][1]["q_at_30Hz"])
+    assert stiff["reflection_ratio"] > soft["reflection_ratio"] + 0.1
+    # the lattice's own impedance is further off the continuum's where the spring carries more: 4 x the allowance
+    assert stiff["reflection_ratio"] == pytest.approx(stiff_theory, abs=4 * DISCRETE)

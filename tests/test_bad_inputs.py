@@ -35,6 +35,7 @@ def _inputs(tmp):
         (RESISTANCE, ["shoulder_pressure_coefficient=abc"], "shoulder_pressure_coefficient"),
         (RESISTANCE, ["sleeper_uplift_stiffness_kN_mm=abc"], "sleeper_uplift_stiffness_kN_mm"),
         (TRACK, ["load=5"], "load"),
+        (TRACK, ["boundary='absorbing'"], "boundary"),
         (TRACK, [f"load={tmp}/huge.csv"], "huge.csv"),
         (SPECIMEN, ["no_such_parameter=1"], "no_such_parameter"),
     ] + _switches_just_outside()

@@ -14,6 +14,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from lib import boundary
+
 from analysis import resistance as eq1
 from conftest import SMOKE_BED_ARGS, requires_yade, run_yade
 
@@ -190,6 +192,39 @@ def test_track_steps_at_its_margin_and_samples_evenly_within_the_asked_period(sm
     assert summary["sample_period_s"] > params["sample_period_s"] - summary["dt_s"]
 
 
+def test_track_stands_on_a_viscous_spring_boundary_that_carries_the_bed(smoke_track):
+    folder = smoke_track["root"] / "track" / "t"
+    summary = json.loads((folder / "summary.json").read_text())
+    cal = json.loads((folder / "params.json").read_text())["bed_calibration"]
+    record, t = summary["boundary"], summary["thickness_m"]
+    assert record["kind"] == "viscous_spring" and record["damping"] == cal["boundary_damping"]
+    walls = record["walls"]
+    assert all(walls[w]["bodies"] > 0 for w in ("bottom", "end_left", "end_right"))
+    bottom, length = walls["bottom"], walls["bottom"]["covered_m"]
+    # the bottom row is subgrade: its springs add up to alpha G (L t) / R and its dashpots to d rho Vp (L t),
+    # each disk's share of the wall being about its diameter, so c dt / m ~ 0.3 (< the stability cap)
+    rho, modulus = cal["subgrade_bulk_density_kg_m3"], cal["subgrade_modulus_Pa"]
+    assert bottom["springs_N_m"] == pytest.approx(
+        boundary.spring_N_m(modulus, length * t, bottom["distance_m"], boundary.ALPHA_NORMAL))
+    assert bottom["lysmer_share"] > 0.95
+    assert bottom["dashpots_N_s_m"] == pytest.approx(
+        bottom["lysmer_share"] * boundary.dashpot_N_s_m(rho, modulus, length * t, cal["boundary_damping"]))
+    for w in ("end_left", "end_right"):
+        assert 0 < walls[w]["lysmer_share"] <= 1 + 1e-12
+        assert walls[w]["distance_m"] == pytest.approx(length / 2)
+    # R of the bottom springs is the sleepers' base height: inside the ballast layer
+    low, high = summary["layer_spans_m"]["ballast"]
+    assert low < bottom["distance_m"] < high + 0.05
+    # the springs carry the bed's weight: their K-weighted mean compression is W / sum K, W here from the
+    # layers' declared densities and spans (the cribs and sleepers above the ballast's span left out: a low
+    # estimate). The sleeper sinks about that and more (the end walls' springs let the bed spread): 0.5-3 x.
+    spans = summary["layer_spans_m"]
+    weight = 9.81 * length * t * sum(cal[f"{k}_bulk_density_kg_m3"] * (spans[k][1] - spans[k][0])
+                                      for k in ("subgrade", "asphalt", "ballast"))
+    mean_sag_mm = 1e3 * weight / bottom["springs_N_m"]
+    assert 0.5 * mean_sag_mm < record["sleeper_sag_mm"] < 3 * mean_sag_mm, (record["sleeper_sag_mm"], mean_sag_mm)
+
+
 def test_track_run_far_above_the_critical_step_stops_with_a_message(smoke, tmp_path):
     out = run_yade("yade_scripts/track.py", *smoke["common"], f"results_dir={tmp_path}", "run_name=boom",
                    "run_dt_safety=5", "check_stable_dt=False", "cycles=1", "frequency_hz=50", timeout=300)
@@ -207,7 +242,8 @@ def test_track_velocity_amplitude_falls_with_depth(smoke_track):
 def test_measurement_circles_sit_inside_their_settled_layers(smoke_track):
     summary = json.loads((smoke_track["root"] / "track" / "t" / "summary.json").read_text())
     spans, radii, centres = summary["layer_spans_m"], summary["monitor_radii_m"], summary["monitor_centres_y_m"]
-    # the layers as the particles are: stacked without a gap, the subgrade on the bottom wall's face (y = 0)
+    # the layers as the particles are: stacked without a gap, the subgrade on the bottom wall's face (y = 0;
+    # on the boundary's springs it sinks into it by about a millimetre, docs/bed.md)
     assert spans["subgrade"][0] == pytest.approx(0.0, abs=2e-3)
     assert spans["ballast"][0] == spans["asphalt"][1] and spans["asphalt"][0] < spans["subgrade"][1]
     for layer in ("ballast", "asphalt", "subgrade"):

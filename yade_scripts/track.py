@@ -2,8 +2,10 @@
 """Track dynamics: a vertical load on the middle sleeper of the settled bed (paper Section 3).
 
 The bed of lib/bed.py (7 sleepers, ballast, asphalt graded gravel layer of
-``asphalt_thickness_m``, subgrade; absorbing bands on the sides and bottom) is
-loaded on its middle sleeper by
+``asphalt_thickness_m``, subgrade) stands on a viscous-spring boundary (lib/boundary.py:
+Lysmer dashpots and springs on the bodies at the bottom and end walls, in place of the rigid
+walls; it sags onto the springs and comes to rest before the load starts; ``boundary="bands"``
+keeps the rigid walls and the bed's absorbing bands instead) and is loaded on its middle sleeper by
 
 - the paper's Eq. 2, F(t) = F0 (-1 - sin(2 pi f t - pi/2)), for ``cycles`` cycles
   (``load="eq2"``, Sections 3.1-3.3, Table 4, Figures 12-14), or
@@ -97,6 +99,7 @@ readParamsFromTable(
     load_length_m=1.0,  # sleeper length the load is spread over (paper's unit thickness)
     sample_period_s=1e-4,  # monitoring period (1e-4 s: spectrum to 5 kHz)
     monitor_radius_m=0.08,  # measurement circles
+    boundary="viscous_spring",  # "viscous_spring": dashpots and springs on the outer row (lib/boundary.py); "bands": the bed's absorbing bands
     local_damping=0.3,  # Cundall damping, the stand-in for the paper's viscous contact damping (see above)
     ballast_viscous_damping=0.0,  # switch (issue 6), off in the baseline: ballast contact dashpots, fraction of critical
     settle_unbalanced=0.01,  # the loose deposit settles below this unbalanced-force ratio ... (and a run's friction change)
@@ -124,7 +127,7 @@ import pandas as pd
 
 from analysis import track as track_analysis
 from analysis.figures import track_figure
-from lib import bed, bed_switches, monitors
+from lib import bed, bed_switches, boundary, monitors
 from lib import params as lp
 from lib import knobs, observations, planar_rotation, results, runner
 from lib.batch import slots
@@ -157,6 +160,7 @@ def validate(p):
     # the run's step is cut by the dashpots' own factor sqrt(1 + xi^2) - xi below, so the undamped limit holds
     lp.stable_step(p, "run_dt_safety", lp.central_difference_limit(), "the stable limit measured on the beds, ~2 x the stepper's critical step; lib/params.central_difference_limit")
     lp.non_negative(p, "local_damping")
+    lp.choice(p, "boundary", boundary.BOUNDARY_KINDS)
     lp.switch_in_range(p, "ballast_viscous_damping")
     lp.require(p["load_start_s"] == "peak" or (isinstance(p["load_start_s"], (int, float)) and p["load_start_s"] >= 0),
                "load_start_s", f"must be 'peak' or a time >= 0 s, got {p['load_start_s']!r}")
@@ -227,13 +231,34 @@ for i in model["ids"]["sleepers"]:
     O.bodies[i].state.blockedDOFs = "zXYZ"
 
 sleeper_id = model["middle_sleeper"]
-regions = monitors.track_regions(model, p["monitor_radius_m"])
 slice_factor = model["thickness_m"] / p["load_length_m"]  # whole-load kN -> slice N is 1e3 * this
 # A fixed dt (the stepper's, run_dt_safety x its critical step), so that the monitors sample at an
 # even period: the spectrum needs it. The critical step does not fall under the load (docstring).
 xi = p["ballast_viscous_damping"]
 viscous = bed_switches.set_ballast_viscous_damping(model, xi)
 bed.fix_timestep(O.dt * (math.sqrt(1 + xi * xi) - xi))
+boundary_record = {"kind": "bands"}
+if p["boundary"] == "viscous_spring":
+    # the walls' springs carry the bed's weight: it sags onto them and comes to rest before the monitors start
+    boundary_record = dict(boundary.set_viscous_spring_boundary(model, bed_cal), kind="viscous_spring")
+    y_before, first = O.bodies[sleeper_id].state.pos[1], O.iter
+    free, (lower, upper) = runner.free_bodies(), runner.bed_region(model)
+
+    def at_rest_and_whole():
+        runner.check_region(free, lower, upper)  # a blow-up stops here, not at the settling's step budget
+        return settler.at_rest()
+    try:
+        runner.check_step(lp.central_difference_limit(xi))  # the run's own first check, before the settling
+        settler = bed.Settler(p, model)
+        settler.run("boundary", at_rest_and_whole)
+    except runner.BlowUp as exc:
+        print(f"track: simulation failed while the bed came to rest on its boundary: {exc}", file=sys.stderr)
+        sys.exit(3)
+    except RuntimeError as exc:
+        print(f"track: the bed did not come to rest on its boundary: {exc}", file=sys.stderr)
+        sys.exit(3)
+    boundary_record.update(settle_steps=O.iter - first, sleeper_sag_mm=1e3 * (y_before - O.bodies[sleeper_id].state.pos[1]))
+regions = monitors.track_regions(model, p["monitor_radius_m"])
 sample_steps = max(1, int(p["sample_period_s"] / O.dt + 1e-9))  # never longer than asked: the spectrum's reach
 duration = float(load_t[-1])
 t0 = O.time
@@ -289,7 +314,7 @@ summary = {
     "monitor_particles": {k: len(v["ids"]) for k, v in regions.items()},
     "n_ballast": model["n_ballast"], "n_asphalt": model["n_asphalt"], "n_subgrade": model["n_subgrade"],
     "n_sleepers": model["n_sleepers"], "thickness_m": model["thickness_m"], "settled_from_cache": model["from_cache"],
-    "ballast_viscous_damping": viscous, "local_damping": p["local_damping"],
+    "ballast_viscous_damping": viscous, "local_damping": p["local_damping"], "boundary": boundary_record,
     # run_dt_safety x the stepper's critical step; the dashpots' factor sqrt(1 + xi^2) - xi is the critical
     # step's own reduction under damping, so against the damped critical step the ratio is this:
     "dt_s": O.dt, "dt_over_critical": p["run_dt_safety"], "critical_dt_s": critical_dt,
