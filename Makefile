@@ -22,7 +22,7 @@ layout = $(or $(layout_answer.$(subst $(space),_,$(1))),$(eval layout_answer.$(s
     $(layout_answer.$(subst $(space),_,$(1))))
 space := $(subst ,, )
 
-.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench residual-survey calibrate-bayes gl-venv mutation mut-venv mutation-yade lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
+.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench pulse-reflection residual-survey calibrate-bayes gl-venv mutation mut-venv mutation-yade lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -51,6 +51,7 @@ help:
 	@echo "make bench               speed figures (printed, and written to results/bench.json; BENCH_PARTS=thickness_sweep runs one part)"
 	@echo "make lab-curve           rebuild the reference curves from the paper's published fits"
 	@echo "make loads               regenerate the synthesized 80/120/160 km/h load files"
+	@echo "make pulse-reflection    the boundary's reflected energy, long and short pulses: results/pulse_reflection/summary.json"
 	@echo "make study-beds          settle the study's 8/16/24 cm beds again (after a change to the bed builder) into calibration/bed/settled (~1 h)"
 	@echo "make study FRESH_BEDS=1  the study without the shipped settled beds (settles them: +~1 h)"
 	@echo "make smoke-bed-fixture   settle the tests' smoke bed again (after a change to the bed builder) into tests/fixtures/smoke_bed"
@@ -315,6 +316,31 @@ loads:
 	$(PY) -m loads data
 
 # BENCH_PARTS picks some of lib.batch.bench's parts (e.g. make bench BENCH_PARTS=thickness_sweep); unset, all of them
+# The boundary's reflection (issue 25 item 5): yade_scripts/pulse_reflection.table's long (40 Hz) and short
+# (~1.1 kHz) pulses onto the bare wall, the bed's old band and the track runs' viscous-spring boundary (a few
+# seconds each); results/pulse_reflection/summary.json (analysis/boundary.py), failing when the viscous-spring
+# boundary sends back more than its bound. The table's columns are the script's parameters, a row's words its
+# arguments (yade_scripts/pulse_reflection.table yade_scripts/pulse_reflection.py).
+PULSE_TABLE := yade_scripts/pulse_reflection.table
+PULSE_BOUNDARY_rigid := boundary_damping=0
+PULSE_BOUNDARY_bands := boundary_damping=0.8
+PULSE_BOUNDARY_viscous_spring := boundary_damping=0.8 viscous_spring=True
+pulse-reflection: deps
+	@mkdir -p $(RESULTS)/pulse_reflection
+	@set -e; for pulse in long short; do \
+	  args=$$(awk -v row=$$pulse '/^#/ || NF == 0 {next} !h {for (i = 2; i <= NF; i++) name[i] = $$i; h = 1; next} \
+	    $$1 == row {for (i = 2; i <= NF; i++) printf "%s=%s ", name[i], $$i}' $(PULSE_TABLE)); \
+	  [ -n "$$args" ] || { echo "error: no row '$$pulse' in $(PULSE_TABLE)" >&2; exit 2; }; \
+	  for b in rigid bands viscous_spring; do \
+	    case $$b in rigid) extra="$(PULSE_BOUNDARY_rigid)";; bands) extra="$(PULSE_BOUNDARY_bands)";; \
+	      *) extra="$(PULSE_BOUNDARY_viscous_spring)";; esac; \
+	    log=$(RESULTS)/pulse_reflection/$$pulse-$$b.log; \
+	    $(YADE) yade_scripts/pulse_reflection.py $$args $$extra pulse_shape='"sine_cycle"' \
+	      out_json=$(abspath $(RESULTS))/pulse_reflection/$$pulse-$$b.json > $$log 2>&1 || { cat $$log >&2; exit 1; }; \
+	    grep '^pulse_reflection:' $$log; \
+	  done; done
+	$(PY) -m analysis summarize-pulses $(RESULTS)/pulse_reflection --out $(RESULTS)/pulse_reflection/summary.json
+
 bench: deps shipped-beds
 	$(PY) -m lib.batch.bench --results $(RESULTS) $(if $(BENCH_PARTS),--parts $(BENCH_PARTS))
 

@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     "analysis.summary",
     "analysis.sweeps",
     "analysis.biaxial",
+    "analysis.boundary",
     "analysis.report",
 )
 

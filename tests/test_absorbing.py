@@ -7,10 +7,11 @@ below come from physics (energy conservation, the impedance-mismatch reflection
 of a dashpot), not from a run.
 """
 import json
+import pathlib
 
 import pytest
 
-from conftest import requires_yade, run_yade
+from conftest import ROOT, requires_yade, run_yade
 from lib import boundary
 
 pytestmark = requires_yade
@@ -109,9 +110,16 @@ def test_bad_parameters_exit_2_naming_them(tmp_path, args, name):
 # The track runs' boundary (lib/boundary.py): dashpots d rho Vp A and springs alpha G A / R on the outer
 # row. Its reflection at frequency f is ((1 - d)^2 + q^2) / ((1 + d)^2 + q^2), q = K / (2 pi f rho Vp A);
 # over a whole pulse, the same weighted by the pulse's energy spectrum (boundary.pulse_reflected_energy_ratio).
-# Whole-period pulses (no mean velocity, so the window holds all of the reflection): a long one, 40 Hz in
-# a column of the bed's subgrade (4.44 m of 0.1 m spheres), and a short one, ~1.1 kHz (0.2 m of 0.02 m).
-LONG = ["nx=4", "ny=140", "radius_m=0.05", "modulus_Pa=6e7", "bulk_density_kg_m3=1900", "pulse_length_m=4.4426"]
+# Whole-period pulses (no mean velocity, so the window holds all of the reflection): make pulse-reflection's
+# long (40 Hz in a column of the bed's subgrade) and short (~1.1 kHz) pulses, from its table.
+
+
+def _table_rows(path):
+    lines = [line.split() for line in path.read_text().splitlines() if line.strip() and not line.startswith("#")]
+    return {row[0]: [f"{k}={v}" for k, v in zip(lines[0][1:], row[1:])] for row in lines[1:]}
+
+
+PULSES = _table_rows(pathlib.Path(ROOT) / "yade_scripts" / "pulse_reflection.table")
 # The lattice is not a continuum: a pulse 10 spacings long meets a boundary impedance off the chain's own
 # by a few per cent at its main frequency (the free-end dashpot above: +-0.02 on 0.012), so the measured
 # share is the theory's within this allowance.
@@ -130,9 +138,9 @@ def viscous_spring(folder, name, *extra):
 def springs(tmp_path_factory):
     folder = tmp_path_factory.mktemp("viscous_spring")
     return {name: viscous_spring(folder, name, *extra) for name, extra in (
-        ("long", LONG), ("short", []), ("stiff", ["spring_distance_m=0.01"]))} | {
-        "rigid_long": pulse(folder, "rigid_long", *LONG, 'pulse_shape="sine_cycle"'),
-        "rigid_short": pulse(folder, "rigid_short", 'pulse_shape="sine_cycle"')}
+        ("long", PULSES["long"]), ("short", PULSES["short"]),
+        ("stiff", PULSES["short"] + ["spring_distance_m=0.01"]))} | {
+        f"rigid_{name}": pulse(folder, f"rigid_{name}", *PULSES[name], 'pulse_shape="sine_cycle"') for name in ("long", "short")}
 
 
 @pytest.mark.parametrize("name", ["long", "short"])

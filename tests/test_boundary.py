@@ -99,3 +99,56 @@ def test_the_dashpot_is_held_to_the_explicit_schemes_stable_range():
     for bad in ((1.0, 0.0, dt), (1.0, m, 0.0)):
         with pytest.raises(ValueError, match="> 0"):
             boundary.stable_dashpot_N_s_m(*bad)
+
+
+# analysis/boundary.py: make pulse-reflection's summary of the pulses' results (files written here by hand)
+import json  # noqa: E402
+
+from analysis import boundary as pulses  # noqa: E402
+from analysis.io import AnalysisInputError  # noqa: E402
+
+
+def _pulse_files(folder, viscous_ratio=0.05, shape="sine_cycle"):
+    for pulse, duration in (("long", 0.025), ("short", 0.0009)):
+        for kind, ratio in (("rigid", 0.99), ("bands", 0.5), ("viscous_spring", viscous_ratio)):
+            run = {"reflection_ratio": ratio, "pulse_duration_s": duration, "parameters": {"pulse_shape": shape},
+                   "viscous_spring": None, "theory_reflection_ratio": None}
+            if kind == "viscous_spring":
+                run["viscous_spring"] = {"walls": {"bottom": {"lysmer_share": 1.0, "q_at_30Hz": 0.3}}}
+                run["theory_reflection_ratio"] = 0.04
+            (folder / f"{pulse}-{kind}.json").write_text(json.dumps(run))
+
+
+def test_pulse_summary_sets_each_boundary_beside_the_others_and_its_bound(tmp_path):
+    _pulse_files(tmp_path)
+    result = pulses.pulse_summary(tmp_path)
+    assert result["by_pulse"]["long"]["frequency_hz"] == pytest.approx(40.0)
+    assert result["by_pulse"]["short"]["rigid"]["reflection_ratio"] == 0.99
+    assert result["by_pulse"]["short"]["viscous_spring"]["theory_reflection_ratio"] == 0.04
+    assert result["viscous_spring_within_bound"] is True
+
+
+@pytest.mark.parametrize("ratio, within", [(pulses.REFLECTION_BOUND, True), (pulses.REFLECTION_BOUND * (1 + 1e-9), False)])
+def test_pulse_summary_bound_at_its_edge(tmp_path, ratio, within):
+    _pulse_files(tmp_path, viscous_ratio=ratio)
+    assert pulses.pulse_summary(tmp_path)["viscous_spring_within_bound"] is within
+
+
+def test_pulse_summary_refuses_what_is_not_the_checks_runs(tmp_path):
+    _pulse_files(tmp_path)
+    (tmp_path / "short-bands.json").unlink()
+    with pytest.raises(AnalysisInputError, match="short-bands.json: missing"):
+        pulses.pulse_summary(tmp_path)
+    _pulse_files(tmp_path, shape="half_sine")
+    with pytest.raises(AnalysisInputError, match="sine_cycle"):
+        pulses.pulse_summary(tmp_path)
+    _pulse_files(tmp_path)
+    (tmp_path / "long-rigid.json").write_text((tmp_path / "long-viscous_spring.json").read_text())
+    with pytest.raises(AnalysisInputError, match="not 'rigid'"):
+        pulses.pulse_summary(tmp_path)
+    (tmp_path / "long-rigid.json").write_text("{")
+    with pytest.raises(AnalysisInputError, match="not JSON"):
+        pulses.pulse_summary(tmp_path)
+    (tmp_path / "long-rigid.json").write_text("{}")
+    with pytest.raises(AnalysisInputError, match="reflection_ratio"):
+        pulses.pulse_summary(tmp_path)
