@@ -24,8 +24,11 @@ THICKNESS_KEYS = ("peak_displacement_mm", "peak_stress_MPa", "dynamic_stress_MPa
                   "velocity_amplitude_m_s", "velocity_frequency_hz", "velocity_r2")
 
 
-def thickness_summary(summaries):
+def thickness_summary(summaries, series=None):
     """Study summary of the thickness sweep from the run summaries ({run: summary}).
+
+    ``series`` ({run: its series.csv as a DataFrame}, optional) adds to each thickness's sleeper its
+    ``permanent_settlement_mm`` and ``dynamic_deflection_mm`` (:func:`analysis.track.sleeper_settlement`).
 
     Returns
     -------
@@ -35,12 +38,17 @@ def thickness_summary(summaries):
         ``attenuation_ratios``: per thickness, the peak-velocity attenuation
         ballast->asphalt->subgrade (fractions).
     """
-    rows = sorted(summaries.values(), key=lambda s: s["asphalt_thickness_cm"])
+    keyed = sorted(summaries.items(), key=lambda item: item[1]["asphalt_thickness_cm"])
+    rows = [s for _, s in keyed]
     by = {}
-    for s in rows:
+    for run, s in keyed:
         by[f"{s['asphalt_thickness_cm']:g}"] = {
             layer: {k: s["layers"][layer][k] for k in THICKNESS_KEYS} for layer in LAYERS}
         by[f"{s['asphalt_thickness_cm']:g}"]["run"] = s["run"]
+        if series is not None:
+            frame = series[run]
+            by[f"{s['asphalt_thickness_cm']:g}"]["sleeper"].update(
+                track.sleeper_settlement(frame["sleeper_displacement_mm"], frame["load_kN"]))
     names = [k for k in by]
     reductions = {}
     for layer in LAYERS:
@@ -160,10 +168,10 @@ def _cli_thickness(args):
     from analysis.figures import thickness_figure
 
     summaries = read_run_summaries(args.folder, args.runs)
-    result = thickness_summary(summaries)
+    frames = {run: pd.read_csv(os.path.join(args.folder, run, layout.SERIES_FILE)) for run in summaries}
+    result = thickness_summary(summaries, frames)
     write_json(args.out, result)
-    series = {s["asphalt_thickness_cm"]: pd.read_csv(os.path.join(args.folder, run, layout.SERIES_FILE))
-              for run, s in summaries.items()}
+    series = {s["asphalt_thickness_cm"]: frames[run] for run, s in summaries.items()}
     thickness_figure(series, LAYERS, os.path.join(os.path.dirname(args.out), "thickness.png"))
     print_result(result, args.json)
     return 0

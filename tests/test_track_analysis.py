@@ -452,3 +452,29 @@ def test_layer_summary_reads_peaks_from_a_synthetic_run_with_known_answers():
     a = out["asphalt"]
     assert a["peak_displacement_mm"] == 0.0 and a["dynamic_stress_MPa"] == pytest.approx(0.0)
     assert a["peak_velocity_m_s"] == 0.0
+
+
+def test_sleeper_settlement_reads_the_end_of_the_last_cycle():
+    # Eq. 2 over two cycles: the sleeper follows the load down 2 mm and keeps 0.5 mm more per cycle
+    t = np.linspace(0.0, 0.2, 401)
+    load = -60.0 * (1 - np.cos(2 * np.pi * 10.0 * t))
+    d = 2.0 * load / 120.0 - 0.5 * t / 0.1
+    out = tr.sleeper_settlement(d, load)
+    assert out["permanent_settlement_mm"] == pytest.approx(1.0)
+    assert out["dynamic_deflection_mm"] == pytest.approx(-d.min() - 1.0)
+    # a heave at the end is a negative settlement
+    assert tr.sleeper_settlement(-d, load)["permanent_settlement_mm"] == pytest.approx(-1.0)
+
+
+def test_sleeper_settlement_refuses_a_run_that_does_not_end_unloaded():
+    load = np.array([0.0, -120.0, 0.0])
+    d = np.array([0.0, -3.0, -1.0])
+    edge = tr.UNLOADED_SHARE * 120.0
+    assert tr.sleeper_settlement(d, load[:-1].tolist() + [-edge])["permanent_settlement_mm"] == 1.0  # just inside
+    with pytest.raises(AnalysisInputError, match="does not end unloaded"):
+        tr.sleeper_settlement(d, load[:-1].tolist() + [-edge * 1.001])  # just outside
+    with pytest.raises(AnalysisInputError, match="does not end unloaded"):
+        tr.sleeper_settlement(d, np.zeros(3))
+    for bad in ((d[:2], load), (np.array([0.0, np.nan, 1.0]), load), (d[:1], load[:1])):
+        with pytest.raises(AnalysisInputError, match="finite series"):
+            tr.sleeper_settlement(*bad)
