@@ -320,17 +320,15 @@ loads:
 # (~1.1 kHz) pulses onto the bare wall, the bed's old band and the track runs' viscous-spring boundary (a few
 # seconds each); results/pulse_reflection/summary.json (analysis/boundary.py), failing when the viscous-spring
 # boundary sends back more than its bound. The table's columns are the script's parameters, a row's words its
-# arguments (yade_scripts/pulse_reflection.table yade_scripts/pulse_reflection.py).
+# arguments (yade_scripts/pulse_reflection.table yade_scripts/pulse_reflection.py; analysis.layout row-args).
 PULSE_TABLE := yade_scripts/pulse_reflection.table
 PULSE_BOUNDARY_rigid := boundary_damping=0
 PULSE_BOUNDARY_bands := boundary_damping=0.8
 PULSE_BOUNDARY_viscous_spring := boundary_damping=0.8 viscous_spring=True
 pulse-reflection: deps
 	@mkdir -p $(RESULTS)/pulse_reflection
-	@set -e; for pulse in long short; do \
-	  args=$$(awk -v row=$$pulse '/^#/ || NF == 0 {next} !h {for (i = 2; i <= NF; i++) name[i] = $$i; h = 1; next} \
-	    $$1 == row {for (i = 2; i <= NF; i++) printf "%s=%s ", name[i], $$i}' $(PULSE_TABLE)); \
-	  [ -n "$$args" ] || { echo "error: no row '$$pulse' in $(PULSE_TABLE)" >&2; exit 2; }; \
+	@set -e; for pulse in $(call layout,runs pulse_reflection); do \
+	  args=$$(python3 -m analysis.layout row-args pulse_reflection $$pulse); \
 	  for b in rigid bands viscous_spring; do \
 	    case $$b in rigid) extra="$(PULSE_BOUNDARY_rigid)";; bands) extra="$(PULSE_BOUNDARY_bands)";; \
 	      *) extra="$(PULSE_BOUNDARY_viscous_spring)";; esac; \

@@ -1,7 +1,7 @@
 """The boundary's reflection check (make pulse-reflection): the pulses' results side by side (never imports yade).
 
-yade_scripts/pulse_reflection.py writes one JSON per pulse (yade_scripts/pulse_reflection.table: ``long``,
-``short``) and boundary (``rigid``: the bare wall; ``bands``: the bed's old absorbing band; ``viscous_spring``:
+yade_scripts/pulse_reflection.py writes one JSON per pulse (yade_scripts/pulse_reflection.table's rows:
+``long``, ``short``) and boundary (``rigid``: the bare wall; ``bands``: the bed's old absorbing band; ``viscous_spring``:
 the track runs' boundary, lib/boundary.py) as ``<pulse>-<boundary>.json``. The summary gives each one's
 reflected / incident energy, and for the viscous-spring boundary what its impedance says it should be over
 the pulse's spectrum (``theory_reflection_ratio``), against the issue's bound.
@@ -9,10 +9,10 @@ the pulse's spectrum (``theory_reflection_ratio``), against the issue's bound.
 import json
 import os
 
+from analysis import layout
 from analysis.io import AnalysisInputError, write_json
 
 BOUNDARIES = ("rigid", "bands", "viscous_spring")
-PULSES = ("long", "short")
 REFLECTION_BOUND = 0.2  # reflected / incident energy the study's boundary must stay under, both pulses (issue 25)
 
 
@@ -31,14 +31,15 @@ def _read(folder, pulse, kind):
     return path, run
 
 
-def pulse_summary(folder, pulses=PULSES, bound=REFLECTION_BOUND):
+def pulse_summary(folder, pulses=None, bound=REFLECTION_BOUND):
     """{"by_pulse": {pulse: {"duration_s", "frequency_hz", boundary: {...}}}, "bound", "viscous_spring_within_bound"}.
 
     ``frequency_hz`` is 1 / the pulse's duration (a whole period); each boundary's entry has
     ``reflection_ratio`` (1), the viscous-spring one also ``theory_reflection_ratio``, ``lysmer_share``
-    and ``q_at_30Hz`` of its bottom wall.
+    and ``q_at_30Hz`` of its bottom wall. ``pulses``: the table's (yade_scripts/pulse_reflection.table).
     """
     by_pulse, within = {}, True
+    pulses = layout.runs("pulse_reflection") if pulses is None else pulses
     for pulse in pulses:
         entry = {}
         for kind in BOUNDARIES:

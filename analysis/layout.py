@@ -41,6 +41,7 @@ TABLE_OF_EXPERIMENT = {
     "speed_beds": "speed_beds",
     "bed": "beds",
     "biaxial": "biaxial",
+    "pulse_reflection": "pulse_reflection",  # make pulse-reflection's pulses (not a yade-batch sweep: the Makefile runs each row)
 }
 
 
@@ -118,6 +119,15 @@ def runs(experiment):
     return [row["description"] for row in table_rows(TABLE_OF_EXPERIMENT[experiment])]
 
 
+def row_words(experiment, run):
+    """The yade arguments ``column=value`` of one table row (its ``description`` left out), in column order."""
+    rows = [r for r in table_rows(TABLE_OF_EXPERIMENT[experiment]) if r["description"] == run] \
+        if experiment in TABLE_OF_EXPERIMENT else None
+    if not rows:
+        raise LayoutError(f"no row {run!r} in the table of {experiment!r}")
+    return [f"{k}={v}" for k, v in rows[0].items() if k != "description"]
+
+
 def run_dir(results, experiment, run):
     """Folder of one run: ``<results>/<experiment>/<run>``."""
     return os.path.join(results, experiment, run)
@@ -131,11 +141,15 @@ def summary_path(results, experiment, run=None):
 
 
 def main(argv=None):
-    """``python3 -m analysis.layout runs <experiment>`` / ``push-run <run> <m/s>`` / ``summary <experiment> [run]``."""
+    """``python3 -m analysis.layout runs <experiment>`` / ``row-args <experiment> <run>`` / ``push-run <run> <m/s>`` /
+    ``summary <experiment> [run]``."""
     parser = argparse.ArgumentParser(prog="python3 -m analysis.layout", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("runs", help="the study's run names of an experiment, space-separated")
     p.add_argument("experiment")
+    p = sub.add_parser("row-args", help="one table row's yade arguments column=value, space-separated")
+    p.add_argument("experiment")
+    p.add_argument("run")
     p = sub.add_parser("push-run", help="the run name of a resistance run pushed at another speed")
     p.add_argument("run")
     p.add_argument("push_speed_m_s", type=float)
@@ -147,6 +161,8 @@ def main(argv=None):
     try:
         if args.command == "runs":
             print(" ".join(runs(args.experiment)))
+        elif args.command == "row-args":
+            print(" ".join(row_words(args.experiment, args.run)))
         elif args.command == "push-run":
             print(push_run(args.run, args.push_speed_m_s))
         else:

@@ -7,11 +7,11 @@ below come from physics (energy conservation, the impedance-mismatch reflection
 of a dashpot), not from a run.
 """
 import json
-import pathlib
 
 import pytest
 
-from conftest import ROOT, requires_yade, run_yade
+from analysis import layout
+from conftest import requires_yade, run_yade
 from lib import boundary
 
 pytestmark = requires_yade
@@ -112,14 +112,7 @@ def test_bad_parameters_exit_2_naming_them(tmp_path, args, name):
 # over a whole pulse, the same weighted by the pulse's energy spectrum (boundary.pulse_reflected_energy_ratio).
 # Whole-period pulses (no mean velocity, so the window holds all of the reflection): make pulse-reflection's
 # long (40 Hz in a column of the bed's subgrade) and short (~1.1 kHz) pulses, from its table.
-
-
-def _table_rows(path):
-    lines = [line.split() for line in path.read_text().splitlines() if line.strip() and not line.startswith("#")]
-    return {row[0]: [f"{k}={v}" for k, v in zip(lines[0][1:], row[1:])] for row in lines[1:]}
-
-
-PULSES = _table_rows(pathlib.Path(ROOT) / "yade_scripts" / "pulse_reflection.table")
+PULSES = {run: layout.row_words("pulse_reflection", run) for run in layout.runs("pulse_reflection")}
 # The lattice is not a continuum: a pulse 10 spacings long meets a boundary impedance off the chain's own
 # by a few per cent at its main frequency (the free-end dashpot above: +-0.02 on 0.012), so the measured
 # share is the theory's within this allowance.

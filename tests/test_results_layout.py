@@ -46,6 +46,8 @@ def _expected_name(table, row):
         return layout.with_seed(layout.speed_run(_speed_of_load_file(_cell(row["load"]))), _cell(row["seed"]))
     if table == "biaxial":
         return layout.confinement_run(_cell(row["confining_kPa"]))
+    if table == "pulse_reflection":  # the pulses' own names (analysis/boundary.py reads whatever rows it has)
+        return row["description"]
     raise AssertionError(f"no naming rule for table {table}")
 
 
@@ -128,3 +130,15 @@ def test_a_run_folder_writes_the_layouts_file_names(tmp_path):
     folder = layout.run_dir(str(tmp_path), "specimen", "seed9")
     assert sorted(os.listdir(folder)) == sorted([layout.PARAMS_FILE, layout.SUMMARY_FILE, layout.SERIES_FILE])
     assert os.path.exists(layout.summary_path(str(tmp_path), "specimen", "seed9"))
+
+
+def test_a_rows_words_are_its_columns_and_an_unknown_row_is_named():
+    words = layout.row_words("pulse_reflection", "short")
+    row = next(r for r in layout.table_rows("pulse_reflection") if r["description"] == "short")
+    assert words == [f"{k}={v}" for k, v in row.items() if k != "description"] and words
+    for experiment, run in (("pulse_reflection", "medium"), ("no_such_experiment", "short")):
+        with pytest.raises(layout.LayoutError, match=run):
+            layout.row_words(experiment, run)
+    out = subprocess.run([sys.executable, "-m", "analysis.layout", "row-args", "pulse_reflection", "medium"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 2 and "medium" in out.stderr
