@@ -189,6 +189,7 @@ def tie_outer_row(walls, layer_of, bed_cal, thickness_m, damping, alpha=(ALPHA_N
     from yade.wrapper import LinearDragEngine, NewtonIntegrator
 
     record, drag_ids, drag_nus = {"damping": damping, "alpha": list(alpha), "walls": {}}, [], []
+    row_of_material = {}  # wall material id: [sum of springs, contacts, sum of radii]
     for name, (wall, along, covered, distance) in walls.items():
         touching = []
         for inter in O.interactions.withBody(wall):
@@ -224,12 +225,16 @@ def tie_outer_row(walls, layer_of, bed_cal, thickness_m, damping, alpha=(ALPHA_N
             drag_nus.append(drag_nu_Pa_s(c, body.shape.radius))
             impedance, delivered = impedance + dashpot_N_s_m(rho, modulus, area, 1.0), delivered + c
         # a body that touches the wall later gets a contact of about the outer row's mean stiffness
-        # (Ip2: kn ~ 2 E r for a sphere on a box), not the rigid wall's
-        O.bodies[wall].material.young = springs / len(touching) / (2 * mean_r)
+        # (Ip2: kn ~ 2 E r for a sphere on a box), not the rigid wall's; walls sharing a material (the
+        # two ends) share the mean of their rows
+        share = row_of_material.setdefault(O.bodies[wall].material.id, [0.0, 0, 0.0])
+        share[0], share[1], share[2] = share[0] + springs, share[1] + len(touching), share[2] + mean_r * len(touching)
         record["walls"][name] = {"bodies": len(touching), "near_bodies": len(near), "distance_m": distance, "covered_m": high,
                                  "springs_N_m": springs, "dashpots_N_s_m": delivered,
                                  "lysmer_share": delivered / (damping * impedance) if damping > 0 else 1.0,
                                  "q_at_30Hz": springs / (2 * math.pi * 30.0 * impedance)}
+    for material, (springs, count, radii) in row_of_material.items():
+        O.materials[material].young = springs / count / (2 * radii / count)
     engines = list(O.engines)
     at = next(k for k, e in enumerate(engines) if isinstance(e, NewtonIntegrator))
     new = [LinearDragEngine(ids=[drag_ids[k] for k in members], nu=nu, label=f"boundary_dashpot_{n}")
