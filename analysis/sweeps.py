@@ -48,7 +48,7 @@ def thickness_summary(summaries, series=None):
         if series is not None:
             frame = series[run]
             by[f"{s['asphalt_thickness_cm']:g}"]["sleeper"].update(
-                track.sleeper_settlement(frame["sleeper_displacement_mm"], frame["load_kN"]))
+                track.sleeper_settlement(frame["sleeper_displacement_mm"], frame["load_kN"], frame["sleeper_velocity_m_s"]))
     names = [k for k in by]
     reductions = {}
     for layer in LAYERS:

@@ -532,24 +532,33 @@ def layer_summary(series, layers, frequency_hz=None):
 UNLOADED_SHARE = 0.02
 
 
-def sleeper_settlement(displacement_mm, load_kN):
+def sleeper_settlement(displacement_mm, load_kN, velocity_m_s=None):
     """Permanent settlement and dynamic deflection (mm) of a sleeper over an Eq. 2 run that ends unloaded.
 
     ``displacement_mm`` from the start, up positive; ``load_kN`` the applied load (any sign). The
     permanent settlement is the sleeper's downward displacement at the end (the end of the last cycle,
     where Eq. 2 is back to zero; negative for a heave), the dynamic deflection the largest downward
-    displacement minus it: the part the bed gives back. Raises AnalysisInputError when the load at the
-    end is above :data:`UNLOADED_SHARE` of its peak (a run cut before its cycle ended).
+    displacement minus it: the part the bed gives back. With ``velocity_m_s`` (up positive) the
+    sleeper's velocity at the end comes too (``end_velocity_m_s``): a bed still coming back up there
+    (a compliant base lags the load) has not shown all of its rebound, so the settlement read there is
+    an upper bound. Raises AnalysisInputError when the load at the end is above :data:`UNLOADED_SHARE`
+    of its peak (a run cut before its cycle ended).
     """
     d, load = np.asarray(displacement_mm, float), np.asarray(load_kN, float)
     if d.size < 2 or d.shape != load.shape or not (np.isfinite(d).all() and np.isfinite(load).all()):
         raise AnalysisInputError("displacement and load must be finite series of one length >= 2")
+    v = None if velocity_m_s is None else np.asarray(velocity_m_s, float)
+    if v is not None and (v.shape != d.shape or not np.isfinite(v[-1])):
+        raise AnalysisInputError("the velocity must be a series of the displacement's length, finite at its end")
     peak = float(np.max(np.abs(load)))
     if peak == 0 or abs(load[-1]) > UNLOADED_SHARE * peak:
         raise AnalysisInputError(f"the run does not end unloaded: {load[-1]:.4g} kN at its end against a peak of "
                                  f"{peak:.4g} kN (over {UNLOADED_SHARE:.0%}): no permanent settlement to read")
     permanent = -float(d[-1])
-    return {"permanent_settlement_mm": permanent, "dynamic_deflection_mm": float(-np.min(d)) - permanent}
+    out = {"permanent_settlement_mm": permanent, "dynamic_deflection_mm": float(-np.min(d)) - permanent}
+    if v is not None:
+        out["end_velocity_m_s"] = float(v[-1])
+    return out
 
 
 def uniform_resample(time_s, values):

@@ -464,6 +464,13 @@ def test_sleeper_settlement_reads_the_end_of_the_last_cycle():
     assert out["dynamic_deflection_mm"] == pytest.approx(-d.min() - 1.0)
     # a heave at the end is a negative settlement
     assert tr.sleeper_settlement(-d, load)["permanent_settlement_mm"] == pytest.approx(-1.0)
+    # the velocity at the end says whether the bed was still coming back
+    v = np.gradient(d, t) * 1e-3
+    assert tr.sleeper_settlement(d, load, v)["end_velocity_m_s"] == pytest.approx(v[-1])
+    assert "end_velocity_m_s" not in out
+    for bad in (v[:-1], np.append(v[:-1], np.nan)):
+        with pytest.raises(AnalysisInputError, match="velocity"):
+            tr.sleeper_settlement(d, load, bad)
 
 
 def test_sleeper_settlement_refuses_a_run_that_does_not_end_unloaded():
