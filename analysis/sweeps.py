@@ -28,7 +28,8 @@ def thickness_summary(summaries, series=None):
     """Study summary of the thickness sweep from the run summaries ({run: summary}).
 
     ``series`` ({run: its series.csv as a DataFrame}, optional) adds to each thickness's sleeper its
-    ``permanent_settlement_mm`` and ``dynamic_deflection_mm`` (:func:`analysis.track.sleeper_settlement`).
+    ``permanent_settlement_mm`` (after the rest that follows the load, where the run has one),
+    ``dynamic_deflection_mm`` and ``end_velocity_m_s`` (:func:`analysis.track.sleeper_settlement`).
 
     Returns
     -------
@@ -48,7 +49,8 @@ def thickness_summary(summaries, series=None):
         if series is not None:
             frame = series[run]
             by[f"{s['asphalt_thickness_cm']:g}"]["sleeper"].update(
-                track.sleeper_settlement(frame["sleeper_displacement_mm"], frame["load_kN"], frame["sleeper_velocity_m_s"]))
+                track.sleeper_settlement(frame["sleeper_displacement_mm"], frame["load_kN"], frame["sleeper_velocity_m_s"],
+                                         frame["time_s"], s.get("load_end_s")))
     names = [k for k in by]
     reductions = {}
     for layer in LAYERS:

@@ -532,17 +532,20 @@ def layer_summary(series, layers, frequency_hz=None):
 UNLOADED_SHARE = 0.02
 
 
-def sleeper_settlement(displacement_mm, load_kN, velocity_m_s=None):
+def sleeper_settlement(displacement_mm, load_kN, velocity_m_s=None, time_s=None, load_end_s=None):
     """Permanent settlement and dynamic deflection (mm) of a sleeper over an Eq. 2 run that ends unloaded.
 
-    ``displacement_mm`` from the start, up positive; ``load_kN`` the applied load (any sign). The
-    permanent settlement is the sleeper's downward displacement at the end (the end of the last cycle,
-    where Eq. 2 is back to zero; negative for a heave), the dynamic deflection the largest downward
-    displacement minus it: the part the bed gives back. With ``velocity_m_s`` (up positive) the
-    sleeper's velocity at the end comes too (``end_velocity_m_s``): a bed still coming back up there
-    (a compliant base lags the load) has not shown all of its rebound, so the settlement read there is
-    an upper bound. Raises AnalysisInputError when the load at the end is above :data:`UNLOADED_SHARE`
-    of its peak (a run cut before its cycle ended).
+    ``displacement_mm`` from the start, up positive; ``load_kN`` the applied load (any sign). With
+    ``time_s`` and ``load_end_s`` (the end of the last cycle) the run may go on unloaded after it (a
+    rest, yade_scripts/track.py ``eq2_rest_s``): the dynamic deflection is the largest downward
+    displacement under the load minus the displacement at the load's end (the part the bed gives back
+    with the load), the permanent settlement the downward displacement at the end of the rest (negative
+    for a heave); without them the load's end is the series' end. With ``velocity_m_s`` (up positive)
+    the sleeper's velocity at the end comes too (``end_velocity_m_s``): a bed still coming back up there
+    has not shown all of its rebound, and the settlement read there is an upper bound. Raises
+    AnalysisInputError when the load at the load's end or at the series' end is above
+    :data:`UNLOADED_SHARE` of its peak (a run cut before its cycle ended), or the series ends before
+    ``load_end_s``.
     """
     d, load = np.asarray(displacement_mm, float), np.asarray(load_kN, float)
     if d.size < 2 or d.shape != load.shape or not (np.isfinite(d).all() and np.isfinite(load).all()):
@@ -550,12 +553,24 @@ def sleeper_settlement(displacement_mm, load_kN, velocity_m_s=None):
     v = None if velocity_m_s is None else np.asarray(velocity_m_s, float)
     if v is not None and (v.shape != d.shape or not np.isfinite(v[-1])):
         raise AnalysisInputError("the velocity must be a series of the displacement's length, finite at its end")
+    last = d.size - 1
+    if load_end_s is not None:
+        t = None if time_s is None else np.asarray(time_s, float)
+        if t is None or t.shape != d.shape or not np.isfinite(t).all():
+            raise AnalysisInputError("the load's end needs the series' time_s, finite and of its length")
+        if t[-1] < load_end_s - 1e-9:
+            raise AnalysisInputError(f"the series ends at {t[-1]:.4g} s, before the load's end {load_end_s:.4g} s")
+        last = int(np.flatnonzero(t <= load_end_s + 1e-9)[-1])
     peak = float(np.max(np.abs(load)))
-    if peak == 0 or abs(load[-1]) > UNLOADED_SHARE * peak:
-        raise AnalysisInputError(f"the run does not end unloaded: {load[-1]:.4g} kN at its end against a peak of "
-                                 f"{peak:.4g} kN (over {UNLOADED_SHARE:.0%}): no permanent settlement to read")
-    permanent = -float(d[-1])
-    out = {"permanent_settlement_mm": permanent, "dynamic_deflection_mm": float(-np.min(d)) - permanent}
+    for where, value in (("at the load's end", load[last]), ("at its end", load[-1])):
+        if peak == 0 or abs(value) > UNLOADED_SHARE * peak:
+            raise AnalysisInputError(f"the run is not unloaded {where}: {value:.4g} kN against a peak of "
+                                     f"{peak:.4g} kN (over {UNLOADED_SHARE:.0%}): no permanent settlement to read")
+    out = {"permanent_settlement_mm": -float(d[-1]),
+           "dynamic_deflection_mm": float(-np.min(d[:last + 1])) + float(d[last]),
+           "settlement_at_load_end_mm": -float(d[last])}
+    if load_end_s is not None:
+        out["rest_s"] = float(np.asarray(time_s, float)[-1] - np.asarray(time_s, float)[last])
     if v is not None:
         out["end_velocity_m_s"] = float(v[-1])
     return out

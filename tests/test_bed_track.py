@@ -17,6 +17,7 @@ import pytest
 from lib import boundary
 
 from analysis import resistance as eq1
+from analysis import track as track_analysis
 from conftest import SMOKE_BED_ARGS, requires_yade, run_yade
 
 pytestmark = requires_yade
@@ -190,6 +191,26 @@ def test_track_steps_at_its_margin_and_samples_evenly_within_the_asked_period(sm
     assert np.diff(series["time_s"].to_numpy()) == pytest.approx(steps[0] * summary["dt_s"], abs=1e-8)
     assert summary["sample_period_s"] <= params["sample_period_s"] * (1 + 1e-9)
     assert summary["sample_period_s"] > params["sample_period_s"] - summary["dt_s"]
+
+
+def test_track_rests_unloaded_after_the_last_cycle_and_comes_back(smoke_track):
+    folder = smoke_track["root"] / "track" / "t"
+    summary = json.loads((folder / "summary.json").read_text())
+    params = json.loads((folder / "params.json").read_text())["parameters"]
+    series = pd.read_csv(folder / "series.csv")
+    t, v = series["time_s"].to_numpy(), series["sleeper_velocity_m_s"].to_numpy()
+    assert summary["load_end_s"] == pytest.approx(params["cycles"] / params["frequency_hz"], rel=1e-6)
+    assert summary["rest_s"] == pytest.approx(params["eq2_rest_s"])
+    rest = t > summary["load_end_s"] + 1e-9
+    assert t[-1] >= summary["load_end_s"] + params["eq2_rest_s"] - 1e-9 and rest.sum() > 10
+    assert (series["load_kN"][rest] == 0).all(), "nothing loads the sleeper in the rest"
+    out = track_analysis.sleeper_settlement(series["sleeper_displacement_mm"], series["load_kN"], v, t, summary["load_end_s"])
+    assert out["rest_s"] == pytest.approx(params["eq2_rest_s"], abs=2 * summary["sample_period_s"])
+    # the bed comes back in the rest: the sleeper ends near rest (slower than 1 cm/s, or than half its speed
+    # at the load's end) and no lower than at the load's end
+    at_load_end = v[~rest][-1]
+    assert abs(v[-1]) < max(0.01, 0.5 * abs(at_load_end)), (v[-1], at_load_end)
+    assert out["permanent_settlement_mm"] <= out["settlement_at_load_end_mm"] + 0.05
 
 
 def test_track_stands_on_a_viscous_spring_boundary_that_carries_the_bed(smoke_track):

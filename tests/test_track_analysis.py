@@ -478,10 +478,32 @@ def test_sleeper_settlement_refuses_a_run_that_does_not_end_unloaded():
     d = np.array([0.0, -3.0, -1.0])
     edge = tr.UNLOADED_SHARE * 120.0
     assert tr.sleeper_settlement(d, load[:-1].tolist() + [-edge])["permanent_settlement_mm"] == 1.0  # just inside
-    with pytest.raises(AnalysisInputError, match="does not end unloaded"):
+    with pytest.raises(AnalysisInputError, match="not unloaded"):
         tr.sleeper_settlement(d, load[:-1].tolist() + [-edge * 1.001])  # just outside
-    with pytest.raises(AnalysisInputError, match="does not end unloaded"):
+    with pytest.raises(AnalysisInputError, match="not unloaded"):
         tr.sleeper_settlement(d, np.zeros(3))
     for bad in ((d[:2], load), (np.array([0.0, np.nan, 1.0]), load), (d[:1], load[:1])):
         with pytest.raises(AnalysisInputError, match="finite series"):
             tr.sleeper_settlement(*bad)
+
+
+def test_sleeper_settlement_after_a_rest_reads_the_permanent_part_at_its_end():
+    # two cycles, then 0.1 s unloaded in which the bed comes back from 1.0 to 0.4 mm
+    t = np.linspace(0.0, 0.3, 601)
+    load = np.where(t <= 0.2, -60.0 * (1 - np.cos(2 * np.pi * 10.0 * t)), 0.0)
+    d = np.where(t <= 0.2, 2.0 * load / 120.0 - 0.5 * t / 0.1, -0.4 - 0.6 * np.exp(-(t - 0.2) / 0.01))
+    out = tr.sleeper_settlement(d, load, None, t, 0.2)
+    assert out["settlement_at_load_end_mm"] == pytest.approx(1.0)
+    assert out["permanent_settlement_mm"] == pytest.approx(0.4, abs=1e-3)
+    assert out["dynamic_deflection_mm"] == pytest.approx(-d[t <= 0.2].min() - 1.0)
+    assert out["rest_s"] == pytest.approx(0.1)
+    # without the load's end the series' end is read as the load's
+    assert tr.sleeper_settlement(d, load)["settlement_at_load_end_mm"] == pytest.approx(0.4, abs=1e-3)
+    with pytest.raises(AnalysisInputError, match="before the load's end"):
+        tr.sleeper_settlement(d, load, None, t, 0.35)
+    with pytest.raises(AnalysisInputError, match="time_s"):
+        tr.sleeper_settlement(d, load, None, None, 0.2)
+    loaded_end = load.copy()
+    loaded_end[np.flatnonzero(t <= 0.2)[-1]] = -10.0  # the load not back to zero at the cycle's end
+    with pytest.raises(AnalysisInputError, match="at the load's end"):
+        tr.sleeper_settlement(d, loaded_end, None, t, 0.2)

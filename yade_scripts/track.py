@@ -8,7 +8,9 @@ walls; it sags onto the springs and comes to rest before the load starts; ``boun
 keeps the rigid walls and the bed's absorbing bands instead) and is loaded on its middle sleeper by
 
 - the paper's Eq. 2, F(t) = F0 (-1 - sin(2 pi f t - pi/2)), for ``cycles`` cycles
-  (``load="eq2"``, Sections 3.1-3.3, Table 4, Figures 12-14), or
+  (``load="eq2"``, Sections 3.1-3.3, Table 4, Figures 12-14), then unloaded for ``eq2_rest_s``
+  so that the bed comes back and the sleeper's permanent settlement is read at rest (the layers'
+  figures are over the load alone), or
 - any load file that ``loads`` reads (``load="loads/data/vertical_load_120kmh.txt"``,
   Section 3.4, Figures 15-16), over ``load_window_s`` from ``load_start_s``.
 
@@ -94,6 +96,7 @@ readParamsFromTable(
     f0_kN=60.0,  # Eq. 2 half-peak force (paper: 60 kN, peak 120 kN)
     frequency_hz=10.0,  # Eq. 2 frequency (paper: 10 Hz)
     cycles=3,  # Eq. 2 cycles (paper: 3)
+    eq2_rest_s=0.1,  # Eq. 2 runs: unloaded this long after the last cycle, so that the bed comes back and its permanent settlement is read at rest
     load_start_s="peak",  # load file: where the applied window starts (s), or "peak": just before the largest load
     load_window_s=0.25,  # load file: length of the applied window (s)
     load_length_m=1.0,  # sleeper length the load is spread over (paper's unit thickness)
@@ -159,7 +162,7 @@ def validate(p):
     lp.stable_step(p, "dt_safety", lp.STEPPER_SAFETY_MAX, "YADE's stepper's safety coefficient")
     # the run's step is cut by the dashpots' own factor sqrt(1 + xi^2) - xi below, so the undamped limit holds
     lp.stable_step(p, "run_dt_safety", lp.central_difference_limit(), "the stable limit measured on the beds, ~2 x the stepper's critical step; lib/params.central_difference_limit")
-    lp.non_negative(p, "local_damping")
+    lp.non_negative(p, "local_damping", "eq2_rest_s")
     lp.choice(p, "boundary", boundary.BOUNDARY_KINDS)
     lp.switch_in_range(p, "ballast_viscous_damping")
     lp.require(p["load_start_s"] == "peak" or (isinstance(p["load_start_s"], (int, float)) and p["load_start_s"] >= 0),
@@ -260,7 +263,8 @@ if p["boundary"] == "viscous_spring":
     boundary_record.update(settle_steps=O.iter - first, sleeper_sag_mm=1e3 * (y_before - O.bodies[sleeper_id].state.pos[1]))
 regions = monitors.track_regions(model, p["monitor_radius_m"])
 sample_steps = max(1, int(p["sample_period_s"] / O.dt + 1e-9))  # never longer than asked: the spectrum's reach
-duration = float(load_t[-1])
+load_end = float(load_t[-1])
+duration = load_end + (p["eq2_rest_s"] if p["load"] == "eq2" else 0.0)  # applied_kN is 0 after the load
 t0 = O.time
 
 
@@ -305,8 +309,10 @@ summary = {
     "load": p["load"], "load_data_kind": load_meta.get("data_kind", "eq2" if p["load"] == "eq2" else "unknown"),
     "speed_kmh": float(load_meta["speed_kmh"]) if "speed_kmh" in load_meta else None,
     "peak_load_kN": float(np.min(load_kN)), "load_length_m": p["load_length_m"],
-    "layers": track_analysis.layer_summary(series, monitors.LAYERS,
+    # the layers' figures over the load (the rest after it is for the settlement alone)
+    "layers": track_analysis.layer_summary(series[series["time_s"] <= load_end + 1e-9], monitors.LAYERS,
                                            frequency_hz=p["frequency_hz"] if p["load"] == "eq2" else None),
+    "load_end_s": load_end, "rest_s": duration - load_end,
     "monitor_radius_m": p["monitor_radius_m"],
     "monitor_radii_m": {k: v["radius_m"] for k, v in regions.items() if "radius_m" in v},
     "monitor_centres_y_m": {k: float(v["centre"][1]) for k, v in regions.items() if "centre" in v},
