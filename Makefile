@@ -315,13 +315,11 @@ lab-curve:
 loads:
 	$(PY) -m loads data
 
-# BENCH_PARTS picks some of lib.batch.bench's parts (e.g. make bench BENCH_PARTS=thickness_sweep); unset, all of them
 # The boundary's reflection (issue 25 item 5): yade_scripts/pulse_reflection.table's long (40 Hz) and short
 # (~1.1 kHz) pulses onto the bare wall, the bed's old band and the track runs' viscous-spring boundary (a few
 # seconds each); results/pulse_reflection/summary.json (analysis/boundary.py), failing when the viscous-spring
 # boundary sends back more than its bound. The table's columns are the script's parameters, a row's words its
 # arguments (yade_scripts/pulse_reflection.table yade_scripts/pulse_reflection.py; analysis.layout row-args).
-PULSE_TABLE := yade_scripts/pulse_reflection.table
 PULSE_BOUNDARY_rigid := boundary_damping=0
 PULSE_BOUNDARY_bands := boundary_damping=0.8
 PULSE_BOUNDARY_viscous_spring := boundary_damping=0.8 viscous_spring=True
@@ -339,6 +337,7 @@ pulse-reflection: deps
 	  done; done
 	$(PY) -m analysis summarize-pulses $(RESULTS)/pulse_reflection --out $(RESULTS)/pulse_reflection/summary.json
 
+# BENCH_PARTS picks some of lib.batch.bench's parts (e.g. make bench BENCH_PARTS=thickness_sweep); unset, all of them
 bench: deps shipped-beds
 	$(PY) -m lib.batch.bench --results $(RESULTS) $(if $(BENCH_PARTS),--parts $(BENCH_PARTS))
 

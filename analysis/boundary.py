@@ -56,8 +56,8 @@ def pulse_summary(folder, pulses=None, bound=REFLECTION_BOUND):
                             lysmer_share=wall["lysmer_share"], q_at_30Hz=wall["q_at_30Hz"])
                 within = within and run["reflection_ratio"] <= bound
             entry[kind] = item
-            entry["duration_s"] = run["pulse_duration_s"]
-            entry["frequency_hz"] = 1.0 / run["pulse_duration_s"]
+        entry["duration_s"] = run["pulse_duration_s"]
+        entry["frequency_hz"] = 1.0 / run["pulse_duration_s"]
         by_pulse[pulse] = entry
     return {"by_pulse": by_pulse, "bound": bound, "viscous_spring_within_bound": within}
 

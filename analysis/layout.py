@@ -121,8 +121,8 @@ def runs(experiment):
 
 def row_words(experiment, run):
     """The yade arguments ``column=value`` of one table row (its ``description`` left out), in column order."""
-    rows = [r for r in table_rows(TABLE_OF_EXPERIMENT[experiment]) if r["description"] == run] \
-        if experiment in TABLE_OF_EXPERIMENT else None
+    table = TABLE_OF_EXPERIMENT.get(experiment)
+    rows = [r for r in table_rows(table) if r["description"] == run] if table else []
     if not rows:
         raise LayoutError(f"no row {run!r} in the table of {experiment!r}")
     return [f"{k}={v}" for k, v in rows[0].items() if k != "description"]

@@ -45,6 +45,7 @@ DRAG_STABILITY = 0.5
 # end wall. Half a radius: the bodies leaning on the outer row, not a second row (a lattice's second row
 # is two radii off), a band far thinner than the waves the study reads (~0.3 m at 1 kHz in the ballast).
 NEAR_REACH = 0.5
+Q_REFERENCE_HZ = 30.0  # the record's q (spring over dashpot impedance) is given at this frequency: q_at_30Hz
 POISSON = 0.25  # the layers' Poisson ratio for G from the P-wave modulus (the bed declares M only)
 BOUNDARY_KINDS = ("viscous_spring", "bands")  # track runs: the boundary; "bands": the bed's own absorbing bands
 
@@ -232,7 +233,7 @@ def tie_outer_row(walls, layer_of, bed_cal, thickness_m, damping, alpha=(ALPHA_N
         record["walls"][name] = {"bodies": len(touching), "near_bodies": len(near), "distance_m": distance, "covered_m": high,
                                  "springs_N_m": springs, "dashpots_N_s_m": delivered,
                                  "lysmer_share": delivered / (damping * impedance) if damping > 0 else 1.0,
-                                 "q_at_30Hz": springs / (2 * math.pi * 30.0 * impedance)}
+                                 "q_at_30Hz": springs / (2 * math.pi * Q_REFERENCE_HZ * impedance)}
     for material, (springs, count, radii) in row_of_material.items():
         O.materials[material].young = springs / count / (2 * radii / count)
     engines = list(O.engines)
@@ -251,7 +252,8 @@ def set_viscous_spring_boundary(info, bed_cal, damping=None, alpha=(ALPHA_NORMAL
     The outer row is every body touching a wall now; each gets its dashpot and its spring (module
     docstring), from the layer it belongs to and its share of the wall: the bottom wall's R is the
     sleepers' base height above it, the end walls' half the bed's length (the load is on the middle
-    sleeper). ``damping`` defaults to the bed's ``boundary_damping``. The absorbing bands are emptied.
+    sleeper). ``damping`` defaults to the bed's ``boundary_damping``. The bed's absorbing bands stay
+    off (``lib.bed.set_absorbing``): the caller switches them on only without this boundary.
     The bed then sags onto the springs (its weight over the bottom springs): call this before the
     monitors take their start positions, and let the bed come to rest.
 
@@ -259,15 +261,10 @@ def set_viscous_spring_boundary(info, bed_cal, damping=None, alpha=(ALPHA_NORMAL
     dashpots_N_s_m, lysmer_share, q_at_30Hz}}, "drag_engines", "outer_row_bodies"}; ``lysmer_share`` is
     the delivered dashpots over d rho Vp A of the wall (below 1 where the stability cap held some).
     """
-    from yade import O
-
     d = bed_cal["boundary_damping"] if damping is None else damping
     layer_of = {i: layer for layer in ("subgrade", "asphalt", "ballast") for i in info["ids"][layer]}
     bottom, left, right = info["ids"]["walls"]
     half = info["length_m"] / 2
     walls = {"bottom": (bottom, 0, info["length_m"], info["levels"]["sleeper_bottom"]),
              "end_left": (left, 1, None, half), "end_right": (right, 1, None, half)}
-    for engine in O.engines:
-        if getattr(engine, "label", "").startswith("absorbing_"):
-            engine.ids, engine.dead = [], True
     return tie_outer_row(walls, layer_of, bed_cal, info["thickness_m"], d, alpha)

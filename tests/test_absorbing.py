@@ -122,7 +122,7 @@ DISCRETE = 0.02
 def viscous_spring(folder, name, *extra):
     run = pulse(folder, name, f"boundary_damping={PAPER_DAMPING}", "viscous_spring=True", 'pulse_shape="sine_cycle"', *extra)
     wall = run["viscous_spring"]["walls"]["bottom"]
-    theory = boundary.pulse_reflected_energy_ratio(PAPER_DAMPING, wall["q_at_30Hz"], 30.0, run["pulse_duration_s"],
+    theory = boundary.pulse_reflected_energy_ratio(PAPER_DAMPING, wall["q_at_30Hz"], boundary.Q_REFERENCE_HZ, run["pulse_duration_s"],
                                                    "sine_cycle")
     return run, wall, theory
 

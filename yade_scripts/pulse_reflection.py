@@ -311,7 +311,7 @@ summary = {
     "viscous_spring": tied,
     # the boundary's reflection over this pulse's spectrum (lib/boundary.py), what the measurement checks
     "theory_reflection_ratio": None if tied is None else boundary.pulse_reflected_energy_ratio(
-        p["boundary_damping"], tied["walls"]["bottom"]["q_at_30Hz"], 30.0, pulse_T, p["pulse_shape"]),
+        p["boundary_damping"], tied["walls"]["bottom"]["q_at_30Hz"], boundary.Q_REFERENCE_HZ, pulse_T, p["pulse_shape"]),
     "band_spheres": len(band), "band_rows": len(band) // p["nx"], "nu_Pa_s": nu,
     "band_drag_per_sphere_N_s_m": 6 * math.pi * nu * R,
     "lysmer_dashpot_per_sphere_N_s_m": rho * vp * a * t,

@@ -223,7 +223,7 @@ except RuntimeError as exc:
     sys.exit(3)
 build_time = time.time() - wall_start
 bed.integrator().damping = p["local_damping"]
-bed.set_absorbing(True)
+bed.set_absorbing(p["boundary"] == "bands")  # the viscous-spring boundary replaces the bands
 # clumps turn about z only, with their moment about z (YADE used a principal moment of the clump's
 # own frame, in the plane for ~40 % of them); the stepper's critical step follows (lib/planar_rotation.py)
 critical_dt = planar_rotation.prepare_run(p["run_dt_safety"])
