@@ -32,6 +32,9 @@ def set_ballast_viscous_damping(info, damping_ratio):
     ballast material is replaced by a FrictViscoMat with the same modulus,
     stiffness ratio, friction and density, and the contacts are re-formed under
     it (their shear forces carried over, so the settled bed keeps its state).
+    FrictViscoPM has no moment law: the ballast's rolling resistance (the CohFrict moment
+    law's ``etaRoll``), which gives the plane ballast its strength, is lost with it
+    (docs/track.md, Shortfalls, gives what that does to the track).
 
     YADE cannot give a contact whose first body is a FrictViscoMat and second a
     CohFrictMat a physics (InteractionLoop asserts on a swapped Ip2). Sphere

@@ -57,21 +57,20 @@ another path of the same chaotic bed: 12.88 / 12.72 / 12.83 mm (8 cm) and
 21.2 / 22.2 mm (16 cm) at 0.63 / 0.9 / 1.0 / 1.2 / 1.5 / 1.8 x.
 
 Damping: the paper's PFC model damps its contacts viscously at 0.5 of critical
-(Table 3, dp_nratio = dp_sratio = 0.5). YADE's bonded CohFrict law has no
-viscous contact damping, so Cundall's local damping stands in for it
-(``local_damping=0.3``). It is not the same thing (non-viscous, it also damps
-rigid-body motion and shapes the spectra), but without any damping the plane
-ballast fluidises under the 370 kPa load: at default resolution the sleeper
-sank 13-20 cm over three Eq. 2 cycles (local_damping=0, measured), while with
-0.3 it goes down and back (smoke: 7 mm down and 2 mm back in the first cycle).
-Energy also leaves through the absorbing bands and friction.
+(Table 3, dp_nratio = dp_sratio = 0.5). YADE 2023.02a has no contact law with
+both a dashpot and a rolling limit, and the ballast's strength here is its
+rolling resistance (CohFrict moment law), so Cundall's local damping stands in
+for the dashpots (``local_damping=0.3``). It is not the same thing
+(non-viscous, it also damps rigid-body motion and shapes the spectra); the
+laws tried and what each run gave: docs/track.md, Shortfalls.
 
 Switch (issue 6, off in the paper's baseline): ``ballast_viscous_damping`` > 0
 gives every ballast contact a viscous normal dashpot at that fraction of
 critical damping (lib/bed_switches.py ``set_ballast_viscous_damping``: YADE's
 FrictViscoPM law on the ballast, the contacts re-formed on the settled bed),
-the mechanism the paper's PFC model has and the CohFrict baseline lacks. The
-fixed timestep is reduced by sqrt(1 + xi^2) - xi, the stability limit of a
+the mechanism the paper's PFC model has and the CohFrict baseline lacks; that
+law has no moment, so the switch also takes the ballast's rolling resistance
+away (docs/track.md). The fixed timestep is reduced by sqrt(1 + xi^2) - xi, the stability limit of a
 damped oscillator.
 
 Run:   yade -n -x yade_scripts/track.py [name=value ...]
