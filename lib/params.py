@@ -165,6 +165,17 @@ def central_difference_limit(damping_ratio=0.0):
     return 2.0 * (math.sqrt(1.0 + xi * xi) - xi)
 
 
+def damped_step_factor(stiffness, damping, inertia):
+    """A degree of freedom's stable step over its undamped one: ``central_difference_limit(xi) / 2`` (-).
+
+    ``stiffness`` k (N/m or N m/rad), ``damping`` c (N s/m or N m s/rad) and ``inertia`` m (kg or kg m^2)
+    of one body's degree of freedom, xi = c / (2 sqrt(k m)); 1 without a dashpot or a spring.
+    """
+    if damping <= 0 or stiffness <= 0:
+        return 1.0
+    return 0.5 * central_difference_limit(damping / (2.0 * math.sqrt(stiffness * inertia)))
+
+
 def stable_step(params, name, limit, why):
     """Refuse ``params[name]`` (a timestep over the stepper's critical estimate) at or above ``limit``.
 

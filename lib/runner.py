@@ -17,6 +17,8 @@ import numpy as np
 from yade import O, utils
 from yade.wrapper import PyRunner
 
+from lib.params import damped_step_factor
+
 
 class BlowUp(RuntimeError):
     """The simulation became unphysical (NaN, escaping particles, exploding energy)."""
@@ -55,8 +57,8 @@ def bed_region(model, through_wall_m=0.01, above_m=1.0):
 _STEPPER_FACTOR = 1.41044
 
 
-def critical_step_s():
-    """The critical timestep (s) as YADE 2023.02a's GlobalStiffnessTimeStepper estimates it now.
+def critical_step_s(damped=True):
+    """The critical timestep (s) as YADE 2023.02a's GlobalStiffnessTimeStepper estimates it now, cut for dashpots.
 
     Its rule, written out: every real contact carrying a normal force adds, to each of its two
     bodies (a clump: its members' sum), the translational stiffness ``n_i^2 (kn - ks) + ks`` per
@@ -65,34 +67,49 @@ def critical_step_s():
     estimate is the least over bodies. It is what the runs' ``dt_safety`` / ``run_dt_safety``
     multiply, so a run can check during the run that its fixed step is still stable for the
     contacts it has now. ``inf`` when no contact carries force.
+
+    ``damped``: contacts with dashpots (a ``cn`` / ``cs`` on their physics: lib/contact_damping.py's
+    ghosts, FrictViscoPM) add their damping to each degree of freedom the same way, and that degree's
+    step is cut by :func:`damped_factor` of its own xi, as for one oscillator. The stepper knows no
+    dashpots: a body with several damped contacts is damped more than any of them (xi ~ sqrt(n) x a
+    contact's), and in rotation more again (a disk's I / R^2 is m / 2), so one contact's factor is not
+    enough. Without dashpots the two estimates are the same.
     """
     owner = {b.id: b.clumpId for b in O.bodies if b is not None and b.isClumpMember}
-    stiffness, rotational = {}, {}
+    stiffness, rotational, damping, rot_damping = {}, {}, {}, {}
     for i in O.interactions:  # plain floats: ~3x faster than numpy per contact
         phys, geom = i.phys, i.geom
         if phys.normalForce.squaredNorm() == 0:  # as the stepper: a contact without force is skipped
             continue
         nx, ny, nz = geom.normal
         kn, ks = phys.kn, phys.ks
+        cn, cs = (getattr(phys, "cn", 0.0), getattr(phys, "cs", 0.0)) if damped else (0.0, 0.0)
         n2 = (nx * nx, ny * ny, nz * nz)
         trans = [v * (kn - ks) + ks for v in n2]
         rot = [ks * (1.0 - v) for v in n2]
+        ctrans = [v * (cn - cs) + cs for v in n2]
+        crot = [cs * (1.0 - v) for v in n2]
         for body, radius in ((i.id1, geom.refR1), (i.id2, geom.refR2)):
             body = owner.get(body, body)
             r2 = radius * radius
             k, kr = stiffness.setdefault(body, [0.0, 0.0, 0.0]), rotational.setdefault(body, [0.0, 0.0, 0.0])
+            c, cr = damping.setdefault(body, [0.0, 0.0, 0.0]), rot_damping.setdefault(body, [0.0, 0.0, 0.0])
             for axis in range(3):
                 k[axis] += trans[axis]
                 kr[axis] += rot[axis] * r2
+                c[axis] += ctrans[axis]
+                cr[axis] += crot[axis] * r2
     best = math.inf
     for body, k in stiffness.items():
         b = O.bodies[body]
         if not b.dynamic:
             continue
-        squared = [b.state.mass / max(k)] if max(k) > 0 else []
-        squared += [inertia / kr for inertia, kr in zip(b.state.inertia, rotational[body]) if kr > 0]
-        if squared:
-            best = min(best, _STEPPER_FACTOR * math.sqrt(min(squared)))
+        m, axis = b.state.mass, max(range(3), key=lambda a: k[a])
+        steps = [math.sqrt(m / k[axis]) * damped_step_factor(k[axis], damping[body][axis], m)] if k[axis] > 0 else []
+        steps += [math.sqrt(inertia / kr) * damped_step_factor(kr, cr, inertia)
+                  for inertia, kr, cr in zip(b.state.inertia, rotational[body], rot_damping[body]) if kr > 0]
+        if steps:
+            best = min(best, _STEPPER_FACTOR * min(steps))
     return best
 
 

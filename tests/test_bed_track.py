@@ -7,6 +7,7 @@ and track runs load it from its cache, as repeated runs of the study do. The bou
 geometric tolerances, stated where they are used.
 """
 import json
+import math
 import os
 import shutil
 
@@ -15,9 +16,9 @@ import pandas as pd
 import pytest
 
 from lib import boundary
-
 from analysis import resistance as eq1
 from analysis import track as track_analysis
+from analysis.paper import PAPER
 from conftest import SMOKE_BED_ARGS, requires_yade, run_yade
 
 pytestmark = requires_yade
@@ -163,7 +164,13 @@ def test_track_sleeper_follows_load_and_base_pressure_balances(smoke_track):
     weight = params["bed_calibration"]["sleeper_mass_per_length_kg_m"] * 9.81 * params["parameters"]["load_length_m"]
     expected = np.mean((-load * 1e3 + weight) / base) / 1e6
     assert series["sleeper_stress_MPa"].mean() == pytest.approx(expected, rel=0.05)
-    assert (series["ballast_stress_MPa"] > 0).mean() > 0.95, "the ballast under the sleeper stays in compression"
+    summary = json.loads((folder / "summary.json").read_text())
+    loaded = series["time_s"] <= summary["load_end_s"]
+    stress = series["ballast_stress_MPa"]
+    assert (stress[loaded] > 0).mean() > 0.95, "the ballast under the sleeper stays in compression under the load"
+    # unloaded, the sleeper rings on the bed and may leave it for a moment: the circle then holds no force,
+    # but never tension (its contacts push only; shear forces on inclined branches dip it by a hair)
+    assert stress[~loaded].min() > -0.01 * stress[loaded].mean()
 
 
 def test_track_sleeper_comes_back_between_cycles(smoke_track):
@@ -177,13 +184,28 @@ def test_track_sleeper_comes_back_between_cycles(smoke_track):
     assert deflection > 0 and recovery > 0.25 * deflection, f"recovered {recovery:.2f} of {deflection:.2f} mm"
 
 
+def test_track_damps_its_contacts_not_its_bodies(smoke_track):
+    """The paper's damping (Table 3): dashpots at 0.5 of critical on the contacts, no local damping."""
+    folder = smoke_track["root"] / "track" / "t"
+    summary = json.loads((folder / "summary.json").read_text())
+    params = json.loads((folder / "params.json").read_text())["parameters"]
+    assert params["local_damping"] == 0 and summary["local_damping"] == 0
+    record = summary["contact_damping"]
+    # Table 3 prints its 0.5 in the asphalt's rows; the track puts it on the ballast's and sleepers' contacts
+    assert record["damping_ratio"] == params["contact_damping"] == PAPER["setup.t3_asphalt_dp_nratio"]["value"]
+    assert record["ghosts"] > 1000 and record["contacts_split"] > 500
+
+
 def test_track_steps_at_its_margin_and_samples_evenly_within_the_asked_period(smoke_track):
     folder = smoke_track["root"] / "track" / "t"
     summary = json.loads((folder / "summary.json").read_text())
     params = json.loads((folder / "params.json").read_text())["parameters"]
     series = pd.read_csv(folder / "series.csv")
-    # the fixed dt is run_dt_safety x the stepper's critical step (no dashpots in the baseline)
-    assert summary["dt_s"] == pytest.approx(params["run_dt_safety"] * summary["critical_dt_s"], rel=1e-12)
+    # the fixed dt is run_dt_safety x the stepper's critical step x the contact dashpots' cut of it, which
+    # is deeper than one contact's sqrt(1 + xi^2) - xi: a body has several damped contacts
+    ratio = summary["dashpot_step_ratio"]
+    assert summary["dt_s"] == pytest.approx(params["run_dt_safety"] * summary["critical_dt_s"] * ratio, rel=1e-12)
+    assert 0.2 < ratio < math.sqrt(1 + 0.5 ** 2) - 0.5
     # even samples (the spectrum needs them), a whole number of steps apart, never longer than asked
     steps = np.diff(series["iteration"].to_numpy())
     assert (steps == steps[0]).all() and steps[0] >= 1

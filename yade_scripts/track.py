@@ -56,13 +56,14 @@ another path of the same chaotic bed: 12.88 / 12.72 / 12.83 mm (8 cm) and
 9.27 / 9.08 / 9.10 mm (24 cm) at 1.2 / 1.5 / 1.8 x; 21.3 / 22.0 / 20.9 / 22.9 /
 21.2 / 22.2 mm (16 cm) at 0.63 / 0.9 / 1.0 / 1.2 / 1.5 / 1.8 x.
 
-Damping: the paper's PFC model damps its contacts viscously at 0.5 of critical
-(Table 3, dp_nratio = dp_sratio = 0.5). YADE 2023.02a has no contact law with
-both a dashpot and a rolling limit, and the ballast's strength here is its
-rolling resistance (CohFrict moment law), so Cundall's local damping stands in
-for the dashpots (``local_damping=0.3``). It is not the same thing
-(non-viscous, it also damps rigid-body motion and shapes the spectra); the
-laws tried and what each run gave: docs/track.md, Shortfalls.
+Damping: as in the paper's PFC model (Table 3, dp_nratio = dp_sratio = 0.5),
+the contacts are damped viscously at ``contact_damping`` of critical and there
+is no local damping (``local_damping=0``). YADE has no contact law with both a
+dashpot and a rolling limit, which gives the plane ballast its strength, so
+the dashpots ride on ghost disks beside the CohFrict contacts
+(lib/contact_damping.py); they cut the stable step, each body by its own
+damped estimate (lib/runner.critical_step_s). What the other ways gave:
+docs/track.md, Damping.
 
 Switch (issue 6, off in the paper's baseline): ``ballast_viscous_damping`` > 0
 gives every ballast contact a viscous normal dashpot at that fraction of
@@ -70,8 +71,7 @@ critical damping (lib/bed_switches.py ``set_ballast_viscous_damping``: YADE's
 FrictViscoPM law on the ballast, the contacts re-formed on the settled bed),
 the mechanism the paper's PFC model has and the CohFrict baseline lacks; that
 law has no moment, so the switch also takes the ballast's rolling resistance
-away (docs/track.md). The fixed timestep is reduced by sqrt(1 + xi^2) - xi, the stability limit of a
-damped oscillator.
+away (docs/track.md); its dashpots come on top of the ghosts'.
 
 Run:   yade -n -x yade_scripts/track.py [name=value ...]
 Writes results/<experiment>/<run>/{series.csv, params.json, summary.json, track.png}.
@@ -102,7 +102,8 @@ readParamsFromTable(
     sample_period_s=1e-4,  # monitoring period (1e-4 s: spectrum to 5 kHz)
     monitor_radius_m=0.08,  # measurement circles
     boundary="viscous_spring",  # "viscous_spring": dashpots and springs on the outer row (lib/boundary.py); "bands": the bed's absorbing bands
-    local_damping=0.3,  # Cundall damping, the stand-in for the paper's viscous contact damping (see above)
+    local_damping=0.0,  # Cundall damping (the paper's model has none: its contacts are damped)
+    contact_damping=0.5,  # dashpots beside the ballast's and sleepers' contacts, fraction of critical (Table 3: 0.5; lib/contact_damping.py)
     ballast_viscous_damping=0.0,  # switch (issue 6), off in the baseline: ballast contact dashpots, fraction of critical
     settle_unbalanced=0.01,  # the loose deposit settles below this unbalanced-force ratio ... (and a run's friction change)
     settle_velocity_m_s=1e-3,  # ... the bed is at rest once every sleeper and 99 % of the ballast stones are slower than this
@@ -129,7 +130,7 @@ import pandas as pd
 
 from analysis import track as track_analysis
 from analysis.figures import track_figure
-from lib import bed, bed_switches, boundary, monitors
+from lib import bed, bed_switches, boundary, contact_damping, monitors
 from lib import params as lp
 from lib import knobs, observations, planar_rotation, results, runner
 from lib.batch import slots
@@ -159,11 +160,12 @@ def validate(p):
     lp.positive(p, "asphalt_thickness_m", "f0_kN", "frequency_hz", "load_window_s", "load_length_m",
                 "sample_period_s", "monitor_radius_m", "settle_unbalanced", "settle_velocity_m_s", "dt_safety", "run_dt_safety")
     lp.stable_step(p, "dt_safety", lp.STEPPER_SAFETY_MAX, "YADE's stepper's safety coefficient")
-    # the run's step is cut by the dashpots' own factor sqrt(1 + xi^2) - xi below, so the undamped limit holds
+    # the run's step is cut below by the bodies' damped estimate (lib/runner.critical_step_s): the undamped limit holds
     lp.stable_step(p, "run_dt_safety", lp.central_difference_limit(), "the stable limit measured on the beds, ~2 x the stepper's critical step; lib/params.central_difference_limit")
     lp.non_negative(p, "local_damping", "eq2_rest_s")
     lp.choice(p, "boundary", boundary.BOUNDARY_KINDS)
     lp.switch_in_range(p, "ballast_viscous_damping")
+    lp.require(0 <= p["contact_damping"] <= 1, "contact_damping", f"must be within [0, 1] of critical, got {p['contact_damping']}")
     lp.require(p["load_start_s"] == "peak" or (isinstance(p["load_start_s"], (int, float)) and p["load_start_s"] >= 0),
                "load_start_s", f"must be 'peak' or a time >= 0 s, got {p['load_start_s']!r}")
     lp.require(p["local_damping"] < 1, "local_damping", f"must be < 1, got {p['local_damping']}")
@@ -236,9 +238,13 @@ sleeper_id = model["middle_sleeper"]
 slice_factor = model["thickness_m"] / p["load_length_m"]  # whole-load kN -> slice N is 1e3 * this
 # A fixed dt (the stepper's, run_dt_safety x its critical step), so that the monitors sample at an
 # even period: the spectrum needs it. The critical step does not fall under the load (docstring).
-xi = p["ballast_viscous_damping"]
-viscous = bed_switches.set_ballast_viscous_damping(model, xi)
-bed.fix_timestep(O.dt * (math.sqrt(1 + xi * xi) - xi))
+viscous = bed_switches.set_ballast_viscous_damping(model, p["ballast_viscous_damping"])
+dashpots = contact_damping.set_contact_dashpots(model, p["contact_damping"])
+O.step()  # the dashpots' contacts form
+# the contacts' dashpots cut the stable step, a body's the more the more damped contacts it has
+# (lib/runner.critical_step_s): the step is cut by the bodies' own estimate
+step_ratio = runner.critical_step_s() / runner.critical_step_s(damped=False)
+bed.fix_timestep(O.dt * step_ratio)
 boundary_record = {"kind": "bands"}
 if p["boundary"] == "viscous_spring":
     # the walls' springs carry the bed's weight: it sags onto them and comes to rest before the monitors start
@@ -250,7 +256,7 @@ if p["boundary"] == "viscous_spring":
         runner.check_region(free, lower, upper)  # a blow-up stops here, not at the settling's step budget
         return settler.at_rest()
     try:
-        runner.check_step(lp.central_difference_limit(xi))  # the run's own first check, before the settling
+        runner.check_step(lp.central_difference_limit())  # the run's own first check, before the settling
         settler = bed.Settler(p, model)
         settler.run("boundary", at_rest_and_whole)
     except runner.BlowUp as exc:
@@ -294,7 +300,7 @@ try:
     rows = runner.run_sampled(
         sample, finished, sample_steps, max_steps=O.iter + int(2 * duration / O.dt) + 1000,
         progress=runner.Progress("track"), progress_of=progress_of,
-        region=(*runner.bed_region(model), runner.free_bodies()), step_limit=lp.central_difference_limit(xi))
+        region=(*runner.bed_region(model), runner.free_bodies()), step_limit=lp.central_difference_limit())
 except runner.BlowUp as exc:
     print(f"track: simulation failed: {exc}", file=sys.stderr)
     sys.exit(3)
@@ -319,9 +325,10 @@ summary = {
     "monitor_particles": {k: len(v["ids"]) for k, v in regions.items()},
     "n_ballast": model["n_ballast"], "n_asphalt": model["n_asphalt"], "n_subgrade": model["n_subgrade"],
     "n_sleepers": model["n_sleepers"], "thickness_m": model["thickness_m"], "settled_from_cache": model["from_cache"],
-    "ballast_viscous_damping": viscous, "local_damping": p["local_damping"], "boundary": boundary_record,
-    # run_dt_safety x the stepper's critical step; the dashpots' factor sqrt(1 + xi^2) - xi is the critical
-    # step's own reduction under damping, so against the damped critical step the ratio is this:
+    "ballast_viscous_damping": viscous, "contact_damping": dashpots, "local_damping": p["local_damping"],
+    "boundary": boundary_record,
+    # run_dt_safety x the stepper's critical step x the dashpots' cut of it (lib/runner.critical_step_s)
+    "dashpot_step_ratio": step_ratio,
     "dt_s": O.dt, "dt_over_critical": p["run_dt_safety"], "critical_dt_s": critical_dt,
     "sample_period_s": sample_steps * O.dt,
     "steps": int(rows[-1]["iteration"] - rows[0]["iteration"]), "build_time_s": build_time, "loop_time_s": loop_time,
