@@ -32,7 +32,6 @@ ballast's new contacts with them are made with the ballast's reduced modulus: up
 """
 import math
 
-SHEAR_FACTOR = 1.0
 GHOST_MASK = 2  # interaction mask of the ghosts: the model's own bodies have YADE's default 1, so they never meet
 SPRING_SHARE = 0.2  # s: the share of a damped contact's normal stiffness its ghost carries
 GHOST_SHEAR_SHARE = 1e-6  # the ghost's shear spring, x its normal one: ~0 (YADE needs one), the shear stays the CohFrict contact's
@@ -129,6 +128,7 @@ def set_contact_dashpots(info, damping_ratio, spring_share=SPRING_SHARE):
             for m in body.shape.members:
                 damped.add(m)
                 materials[O.bodies[m].material.id] = O.bodies[m].material
+    young = {k: mat.young for k, mat in materials.items()}  # the pair stiffness the ghosts take their share of
     # the CohFrict side: (1 - s) of the stiffness, the limits compensated (module docstring)
     for mat in materials.values():
         mat.young *= 1.0 - spring_share
@@ -154,12 +154,12 @@ def set_contact_dashpots(info, damping_ratio, spring_share=SPRING_SHARE):
             new = []
             for m in body.shape.members:
                 member = O.bodies[m]
-                young, nu, r = member.material.young / (1.0 - spring_share), member.material.poisson, member.shape.radius
+                e, nu, r = young[member.material.id], member.material.poisson, member.shape.radius
                 ghost = O.materials.append(ViscElMat(
-                    kn=ghost_normal_stiffness_N_m(young, r, spring_share),
-                    ks=GHOST_SHEAR_SHARE * ghost_normal_stiffness_N_m(young, r, spring_share),
-                    cn=ghost_dashpot_N_s_m(young * r, kept[0], damping_ratio),
-                    cs=SHEAR_FACTOR * ghost_dashpot_N_s_m(nu * young * r, kept[0], damping_ratio),
+                    kn=ghost_normal_stiffness_N_m(e, r, spring_share),
+                    ks=GHOST_SHEAR_SHARE * ghost_normal_stiffness_N_m(e, r, spring_share),
+                    cn=ghost_dashpot_N_s_m(e * r, kept[0], damping_ratio),
+                    cs=ghost_dashpot_N_s_m(nu * e * r, kept[0], damping_ratio),
                     density=member.material.density, frictionAngle=member.material.frictionAngle,
                     label="contact_dashpot"))
                 new.append(O.bodies.append(utils.sphere(member.state.pos, r, material=ghost, mask=GHOST_MASK)))
@@ -168,8 +168,9 @@ def set_contact_dashpots(info, damping_ratio, spring_share=SPRING_SHARE):
             O.bodies.addToClump(new, cid, discretization=DISCRETIZATION[group])
             state = O.bodies[cid].state  # YADE gives the clump a new state
             shift = max(shift, math.dist(tuple(state.pos), kept[2]))
-            # the plane body's own mass and moment (lib/bed.py), its blocked axes and its motion; YADE's
-            # grid puts the new centre up to a cell off the old, so the moment is moved to it
+            # the plane body's own mass and isotropic moment (lib/bed.py, planar_rotation.prepare_run), its
+            # blocked axes and its motion; YADE's grid puts the new centre up to a cell off the old, so the
+            # moment is moved to it
             moment = kept[1][0] * moved_moment_ratio(disks, kept[2], state.pos)
             state.mass, state.inertia, state.blockedDOFs, state.vel, state.angVel = \
                 kept[0], (moment, moment, moment), *kept[3:]

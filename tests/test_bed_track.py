@@ -310,6 +310,8 @@ def test_track_bad_load_file_stops_before_simulation(tmp_path):
 @pytest.mark.parametrize("script,arg,name", [
     ("yade_scripts/resistance.py", "shoulder_pressure_coefficient=9.0", "shoulder_pressure_coefficient"),
     ("yade_scripts/track.py", "ballast_viscous_damping=1.5", "ballast_viscous_damping"),
+    ("yade_scripts/track.py", "contact_damping=1.01", "contact_damping"),
+    ("yade_scripts/track.py", "contact_damping=-0.01", "contact_damping"),
     ("yade_scripts/resistance.py", "calibration_overrides={'ballast_friction': 1.5}", "ballast_friction"),
     ("yade_scripts/resistance.py", "sleeper_uplift_stiffness_kN_mm=-1", "sleeper_uplift_stiffness_kN_mm"),
     ("yade_scripts/track.py", "calibration_overrides={'out_of_plane_thickness_m': 0}", "out_of_plane_thickness_m"),
