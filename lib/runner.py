@@ -70,7 +70,7 @@ def critical_step_s(damped=True):
 
     ``damped``: contacts with dashpots (a ``cn`` / ``cs`` on their physics: lib/contact_damping.py's
     ghosts, FrictViscoPM) add their damping to each degree of freedom the same way, and that degree's
-    step is cut by :func:`damped_factor` of its own xi, as for one oscillator. The stepper knows no
+    step is cut by lib/params.damped_step_factor of its own xi, as for one oscillator. The stepper knows no
     dashpots: a body with several damped contacts is damped more than any of them (xi ~ sqrt(n) x a
     contact's), and in rotation more again (a disk's I / R^2 is m / 2), so one contact's factor is not
     enough. Without dashpots the two estimates are the same.
