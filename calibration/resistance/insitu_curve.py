@@ -33,7 +33,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 def insitu_curve(y_max_mm=Y_MAX_MM, step_mm=STEP_MM):
     """The rebuilt in-situ curve as a DataFrame (displacement_mm, resistance_kN)."""
-    y = np.round(np.arange(0.0, y_max_mm + step_mm / 2, step_mm), 10)
+    # whole steps up to y_max_mm and not past it (the fit's range): n steps, n = floor(y_max / step)
+    y = np.round(step_mm * np.arange(int(np.floor(y_max_mm / step_mm + 1e-9)) + 1), 10)
     return pd.DataFrame({"displacement_mm": y, "resistance_kN": resistance_model(y, *MEASURED_FIT)})
 
 

@@ -43,6 +43,9 @@ STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no_tests", 33: "no_tests"
 
 # Survivors that cannot change any observable behaviour: mutant name -> why. Each was read, not guessed.
 EQUIVALENT = {
+    "calibration.resistance.insitu_curve.x_curve_maximum__mutmut_26":
+        "brentq's bracket ends at 1001 for 1e3 mm: an Eq. 1 curve's slope keeps its sign past its one maximum, "
+        "so both brackets hold the same single root",
     "loads.spectrum.x_spectral_peaks__mutmut_15":
         "2*(f[1] + f[0]) for 2*(f[1] - f[0]): Welch's frequencies start at 0 Hz, so the two are the same",
     "loads.spectrum.x_welch_psd__mutmut_24": "detrend='constant' dropped: it is scipy.signal.welch's default",
