@@ -570,7 +570,7 @@ def sleeper_settlement(displacement_mm, load_kN, velocity_m_s=None, time_s=None,
            "dynamic_deflection_mm": float(-np.min(d[:last + 1])) + float(d[last]),
            "settlement_at_load_end_mm": -float(d[last])}
     if load_end_s is not None:
-        out["rest_s"] = float(np.asarray(time_s, float)[-1] - np.asarray(time_s, float)[last])
+        out["rest_s"] = float(t[-1] - t[last])
     if v is not None:
         out["end_velocity_m_s"] = float(v[-1])
     return out

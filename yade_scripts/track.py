@@ -76,7 +76,6 @@ away (docs/track.md); its dashpots come on top of the ghosts'.
 Run:   yade -n -x yade_scripts/track.py [name=value ...]
 Writes results/<experiment>/<run>/{series.csv, params.json, summary.json, track.png}.
 """
-import math
 import os
 import sys
 import time

@@ -43,7 +43,7 @@ state0 = {cid: (O.bodies[cid].state.mass, O.bodies[cid].state.inertia[0]) for ci
 members0 = {m: tuple(O.bodies[m].state.pos) for m in member_of}
 steps0 = (runner.critical_step_s(damped=False), runner.critical_step_s())
 record = contact_damping.set_contact_dashpots(info, damping)
-member_move = max((O.bodies[m].state.pos - O.bodies[m].state.pos.__class__(*p)).norm() for m, p in members0.items())
+member_move = max(math.dist(tuple(O.bodies[m].state.pos), p) for m, p in members0.items())
 ghost_of = {}  # ghost id -> the member disk it sits on
 for cid in clumps:
     members = list(O.bodies[cid].shape.members)
