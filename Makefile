@@ -127,7 +127,7 @@ study.%:
 # Four packings (seeds) at default resolution as parallel single-thread jobs; the
 # sweep fails if any row failed. Their mean and spread: results/specimen/summary.json; how far that
 # spread alone keeps one run's R^2 from the laboratory curve: results/specimen/scatter.json.
-SPECIMEN_KEYS := peak_stress_MPa strain_at_peak r2_pre_peak r2_post_peak secant_modulus_at_half_peak_MPa \
+SPECIMEN_KEYS := peak_stress_MPa strain_at_peak r2_pre_peak r2_post_peak post_peak_exponent_m secant_modulus_at_half_peak_MPa \
 	n_fine n_coarse wall_time_s steps inertial_number_at_peak particle_steps_per_s
 specimen: deps
 	$(PY) -m lib.batch.sweep yade_scripts/specimen.table yade_scripts/specimen.py --experiment specimen \
@@ -135,7 +135,8 @@ specimen: deps
 	$(PY) -m analysis aggregate $(RESULTS)/specimen --runs $(call layout,runs specimen) --keys $(SPECIMEN_KEYS) \
 	    --out $(RESULTS)/specimen/summary.json
 	$(PY) -m analysis specimen-scatter $(foreach r,$(call layout,runs specimen),$(RESULTS)/specimen/$(r)/series.csv) \
-	    --reference calibration/specimen/lab_curve.csv --out $(RESULTS)/specimen/scatter.json
+	    --reference calibration/specimen/lab_curve.csv --out $(RESULTS)/specimen/scatter.json \
+	    --summary $(RESULTS)/specimen/summary.json
 
 RESISTANCE_KEYS := Q0_kN B Z C N r2_fit r2_vs_measured rmse_vs_measured_kN correlation_vs_measured ballast_friction peak_resistance_kN resistance_at_2mm_kN inertial_number_push \
 	n_ballast n_asphalt n_subgrade wall_time_s particle_steps_per_s

@@ -178,6 +178,10 @@ def compare_with_reference(ref_strain, ref_stress, strain, stress):
     return result
 
 
+# the seeds' mean curve against the reference, per stage: the headline figures of a specimen study
+MEAN_CURVE_KEYS = ("r2_pre_peak_mean_curve", "r2_post_peak_mean_curve")
+
+
 def seed_scatter(ref_strain, ref_stress, curves, names=None):
     """How far the packings' scatter alone keeps one run's R^2 from the reference, per stage.
 
@@ -257,20 +261,32 @@ def register_cli(subparsers):
     cmd.add_argument("--strain-column", default="strain")
     cmd.add_argument("--stress-column", default="stress_MPa")
     cmd.add_argument("--out", help="also write the result to this JSON file (whole or not at all)")
+    cmd.add_argument("--summary", help="an existing summary.json (make specimen's aggregate) that gains the seeds' "
+                                       f"mean-curve R^2 ({', '.join(MEAN_CURVE_KEYS)})")
     cmd.add_argument("--json", action="store_true", help="print JSON")
     cmd.set_defaults(func=_cli_scatter)
 
 
 def _cli_scatter(args):
     from analysis.cli import print_result
-    from analysis.io import write_json
+    from analysis.io import read_json, write_json
 
     columns = [args.strain_column, args.stress_column]
+    summary = None
+    if args.summary:  # read before any work: a missing or malformed summary stops here
+        try:
+            summary = read_json(args.summary)
+        except (OSError, ValueError) as exc:
+            raise AnalysisInputError(f"--summary {args.summary}: {exc}") from None
+        if not isinstance(summary, dict):
+            raise AnalysisInputError(f"--summary {args.summary}: not a JSON object")
     ref = read_columns(args.reference, columns, min_rows=2)
     curves = [read_columns(path, columns, min_rows=2) for path in args.files]
     result = {"runs": list(args.files), "reference": args.reference, **seed_scatter(ref[0], ref[1], curves, names=args.files)}
     if args.out:
         write_json(args.out, result)
+    if summary is not None:
+        write_json(args.summary, {**summary, **{key: result[key] for key in MEAN_CURVE_KEYS}})
     print_result(result, args.json)
     return 0
 

@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from analysis import stress_strain
 from conftest import ROOT, requires_yade, run_yade
 
 pytestmark = requires_yade
@@ -62,6 +63,9 @@ def test_summary_agrees_with_series_and_files_are_complete(smoke_run):
     assert summary["steps"] == series["iteration"].iloc[-1]
     assert summary["bonds_broken_at_end"] == series["broken_bonds"].iloc[-1]
     assert summary["inertial_number_at_peak"] < 1e-3
+    # Table 1's post-peak exponent of this run's own curve, refitted here
+    refit = stress_strain.fit_two_stage(series["strain"], series["stress_MPa"])
+    assert summary["post_peak_exponent_m"] == pytest.approx(refit["m"], rel=1e-9) and summary["post_peak_exponent_m"] > 0
     # top and bottom platens carry the same load in a quasi-static test
     s = series[series["stress_MPa"] > 0.3 * series["stress_MPa"].max()]
     assert np.median(np.abs(s["stress_top_MPa"] - s["stress_bottom_MPa"]) / s["stress_MPa"]) < 0.1

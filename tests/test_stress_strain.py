@@ -181,3 +181,50 @@ def test_specimen_scatter_cli_writes_its_json(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "analysis", "specimen-scatter", files[0], "--reference", str(ref)],
                          capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "at least 2 runs" in bad.stderr
+
+
+def test_specimen_scatter_adds_the_mean_curve_to_the_summary(tmp_path, capsys):
+    from analysis.cli import main
+
+    strain, stress, _ = synthetic_curve(noise=0.0)
+    ref = tmp_path / "lab.csv"
+    pd.DataFrame({"strain": strain, "stress_MPa": stress}).to_csv(ref, index=False)
+    files, curves = [], []
+    for k, f in enumerate((0.8, 1.05, 1.2)):  # mean 1.0167 x the reference: R^2 just below 1 in both stages
+        path = tmp_path / f"seed{k}.csv"
+        pd.DataFrame({"strain": strain, "stress_MPa": f * stress}).to_csv(path, index=False)
+        files.append(str(path))
+        curves.append((strain, f * stress))
+    summary = tmp_path / "summary.json"
+    summary.write_text(json.dumps({"runs": ["seed0"], "peak_stress_MPa": 5.4}))
+    assert main(["specimen-scatter", *files, "--reference", str(ref), "--summary", str(summary)]) == 0
+    merged = json.loads(summary.read_text())
+    expected = ss.seed_scatter(strain, stress, curves)
+    assert set(ss.MEAN_CURVE_KEYS) == {"r2_pre_peak_mean_curve", "r2_post_peak_mean_curve"}
+    for key in ss.MEAN_CURVE_KEYS:
+        assert merged[key] == pytest.approx(expected[key], rel=1e-12)
+        assert 0.9 < merged[key] < 1.0
+    # the mean curve, computed here: 1.0167 x the reference, R^2 = 1 - SS_res / SS_tot
+    i = int(np.argmax(stress))
+    pre = stress[: i + 1]
+    r2_pre = 1 - np.sum((pre - np.mean([0.8, 1.05, 1.2]) * pre) ** 2) / np.sum((pre - pre.mean()) ** 2)
+    assert merged["r2_pre_peak_mean_curve"] == pytest.approx(r2_pre, rel=1e-9)
+    assert merged["runs"] == ["seed0"] and merged["peak_stress_MPa"] == 5.4, "the summary's own keys are kept"
+    assert "r2_pre_peak_scatter_bound" not in merged, "only the mean curve's figures go to the summary"
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("content, why", [(None, "No such file"), ("{not json", "Expecting"), ("[1, 2]", "not a JSON object")])
+def test_specimen_scatter_refuses_a_bad_summary_before_any_work(tmp_path, capsys, content, why):
+    from analysis.cli import main
+
+    summary = tmp_path / "summary.json"
+    if content is not None:
+        summary.write_text(content)
+    # the reference does not exist either: the summary is checked first, and named
+    assert main(["specimen-scatter", "a.csv", "b.csv", "--reference", str(tmp_path / "none.csv"),
+                 "--summary", str(summary)]) == 2
+    err = capsys.readouterr().err
+    assert "--summary" in err and why in err
+    if content is not None:
+        assert summary.read_text() == content, "left as it was"

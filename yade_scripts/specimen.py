@@ -221,6 +221,7 @@ summary = {
     "r2_pre_peak": versus_lab["r2_pre_peak"], "r2_post_peak": versus_lab["r2_post_peak"],
     "rmse_pre_peak_MPa": versus_lab["rmse_pre_peak_MPa"], "rmse_post_peak_MPa": versus_lab["rmse_post_peak_MPa"],
     "fit": fit,
+    "post_peak_exponent_m": fit["m"],  # Table 1's m of y = 1/x^m after the peak (the laboratory's 1.14)
     "secant_modulus_at_half_peak_MPa": secant_modulus,
     "n_fine": model["n_fine"], "n_coarse": model["n_coarse"], "n_coarse_disks": model["n_coarse_disks"],
     "coarse_not_placed": model["coarse_missed"], "coarse_area_fraction": model["coarse_area_fraction"],

@@ -1,0 +1,147 @@
+"""One switch's calibration in the closed loop (calibration/loop.calibrate), on a model whose response is known.
+
+The model stands in for the script: the curve at a switch value v is v * g(x) (linear, so one Gauss-Newton
+step from the probe lands on the hidden value exactly), and the test says which runs fail or end early. Every
+figure of the result is recomputed here from that response.
+"""
+import os
+
+import numpy as np
+import pytest
+
+from calibration import loop
+
+X = np.linspace(0.0, 6.0, 100)
+G = 1.0 + np.sqrt(X)  # the response per unit of the switch's parameter
+
+
+class Linear:
+    """Duck-typed loop.Model: run() writes the value to a file, curve() reads it back as v * G."""
+
+    def __init__(self, tmp_path, hidden, fail=lambda v: False, covered=len(X)):
+        self.xm, self.ym, self.results = X, hidden * G, str(tmp_path)
+        self.fail, self.covered, self.calls = fail, covered, []
+
+    def run(self, run_name, argument, tolerate_failure=False):
+        assert tolerate_failure, "a candidate's failure is recorded, not raised"
+        name, value = argument.split("=")
+        self.calls.append((run_name, name, float(value)))
+        if self.fail(float(value)):
+            return None
+        path = os.path.join(self.results, "runs", f"{run_name}.txt")
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        with open(path, "w") as stream:
+            stream.write(value)
+        return path
+
+    def curve(self, path):
+        with open(path) as stream:
+            c = float(stream.read()) * G
+        c[self.covered:] = np.nan  # a run that ended early covers the first points only
+        return c
+
+    def added_run(self, *args):
+        raise AssertionError("no out_dir given: nothing is added without a rerun")
+
+
+def _calibrate(model, name="rail_panel_load_kN", max_runs=2, tag="T-", jobs=1):
+    s0 = np.zeros_like(X)  # the baseline: the switch off
+    return loop.calibrate(model, loop.SWITCHES[name], s0, np.ones(X.size, bool), max_runs, tag, jobs)
+
+
+def _rmse(value, hidden):
+    return float(np.sqrt(np.mean(((hidden - value) * G) ** 2)))
+
+
+def test_one_step_from_the_probe_lands_on_the_hidden_value(tmp_path):
+    switch = loop.SWITCHES["rail_panel_load_kN"]
+    model = Linear(tmp_path, hidden=2.5)
+    result = _calibrate(model)
+    assert [c[:2] for c in model.calls] == [("loop-T-rail_panel_load_kN-1", "rail_panel_load_kN"),
+                                           ("loop-T-rail_panel_load_kN-2", "rail_panel_load_kN")]
+    assert model.calls[0][2] == switch.probe, "the scan is the probe alone (no grid)"
+    assert result["value"] == pytest.approx(2.5, rel=1e-12) and result["at_bound"] is False
+    assert result["best"]["value"] == result["value"]
+    assert (result["switch"], result["mechanism"], result["unit"]) == (switch.name, switch.mechanism, "kN")
+    assert result["bounds"] == list(switch.bounds) and result["failed_runs"] == []
+    runs = result["runs"]
+    assert [r["series"] for r in runs] == ["baseline", os.path.join("runs", "loop-T-rail_panel_load_kN-1.txt"),
+                                           os.path.join("runs", "loop-T-rail_panel_load_kN-2.txt")]
+    for run in runs:
+        assert run["rmse"] == pytest.approx(_rmse(run["value"], 2.5), rel=1e-9, abs=1e-12)
+        assert run["rss"] == pytest.approx(X.size * _rmse(run["value"], 2.5) ** 2, rel=1e-9, abs=1e-20)
+        assert run["n"] == X.size
+    assert runs[0]["value"] == 0.0 and runs[1]["value"] == switch.probe
+    assert runs[2]["r2"] == pytest.approx(1.0)
+    assert result["uncertainty"]["unit"] == "kN"
+
+
+def test_max_runs_bounds_the_steps_after_the_scan(tmp_path):
+    model = Linear(tmp_path, hidden=2.5)
+    result = _calibrate(model, max_runs=0)
+    assert len(model.calls) == 1 and result["value"] == loop.SWITCHES["rail_panel_load_kN"].probe
+
+
+def test_a_step_past_the_bound_is_clipped_and_flagged(tmp_path):
+    hi = loop.SWITCHES["rail_panel_load_kN"].bounds[1]
+    model = Linear(tmp_path, hidden=hi + 1.0)
+    result = _calibrate(model, max_runs=3)
+    assert result["value"] == hi and result["at_bound"] is True
+    assert len(model.calls) == 2, "the next step lands on the bound again: no second run there"
+
+
+@pytest.mark.parametrize("fraction, flagged", [(1 - 0.9e-3, True), (1 - 1.1e-3, False)])
+def test_at_bound_is_within_a_thousandth_of_the_bound(tmp_path, fraction, flagged):
+    hi = loop.SWITCHES["rail_panel_load_kN"].bounds[1]
+    result = _calibrate(Linear(tmp_path, hidden=fraction * hi))
+    assert result["value"] == pytest.approx(fraction * hi, rel=1e-12)
+    assert result["at_bound"] is flagged
+
+
+@pytest.mark.parametrize("offset, runs", [(0.9e-3, 1), (1.1e-3, 2)])
+def test_a_step_onto_a_value_already_run_is_not_run(tmp_path, offset, runs):
+    # the hidden value a little above the probe: a step within a thousandth of the range is the probe itself
+    switch = loop.SWITCHES["rail_panel_load_kN"]
+    lo, hi = switch.bounds
+    model = Linear(tmp_path, hidden=switch.probe + offset * (hi - lo))
+    _calibrate(model)
+    assert len(model.calls) == runs
+
+
+def test_a_failed_probe_leaves_no_value(tmp_path):
+    probe = loop.SWITCHES["rail_panel_load_kN"].probe
+    model = Linear(tmp_path, hidden=2.5, fail=lambda v: True)
+    result = _calibrate(model)
+    assert result["value"] is None and result["at_bound"] is None and result["best"] is None
+    assert result["runs"] == []
+    assert result["failed_runs"] == [{"value": probe, "failed": True}], "recorded without its search variable"
+
+
+@pytest.mark.parametrize("covered, failed", [(80, False), (79, True)])
+def test_a_run_must_cover_four_fifths_of_the_measured_points(tmp_path, covered, failed):
+    model = Linear(tmp_path, hidden=2.5, covered=covered)
+    result = _calibrate(model, max_runs=0)
+    if failed:
+        assert result["value"] is None
+        (run,) = result["failed_runs"]
+        assert run["why"] == f"covers {covered} of {X.size} measured points"
+    else:
+        assert result["value"] == loop.SWITCHES["rail_panel_load_kN"].probe and result["failed_runs"] == []
+        assert result["runs"][1]["n"] == covered, "the error is over the points the run covers"
+
+
+def test_an_inverse_switch_scans_its_grid_in_order_and_steps_in_the_inverse(tmp_path):
+    switch = loop.SWITCHES["bond_viscosity"]
+    assert switch.inverse and switch.grid
+    model = Linear(tmp_path, hidden=2500.0)
+    result = _calibrate(model, name="bond_viscosity", max_runs=1, jobs=2)
+    values = [r["value"] for r in result["runs"]]
+    assert values[: 1 + len(switch.grid)] == [0.0, *switch.grid], "the baseline, then the grid in its order"
+    assert sorted(c[2] for c in model.calls[: len(switch.grid)]) == sorted(switch.grid)
+    assert len(model.calls) == len(switch.grid) + 1
+    # the best run is 1000 (1500 off, 5000 is 2500 off); the step is taken in u = 1/eta through the two runs
+    # nearest it in u (1000 and 5000: u 1e-3, 2e-4)
+    best_u, near_u = 1 / 1000.0, 1 / 5000.0
+    jac = (5000.0 - 1000.0) * G / (near_u - best_u)
+    step = np.dot((2500.0 - 1000.0) * G, jac) / np.dot(jac, jac)
+    assert model.calls[-1][2] == pytest.approx(1.0 / (best_u + step), rel=1e-9)
