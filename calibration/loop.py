@@ -455,8 +455,7 @@ def _stage(model, exp, base, diagnosis, remaining, mask, max_runs, jobs, out_dir
 
 
 def _chosen_series(model, chosen):
-    path = chosen["best"]["series"]
-    return path if os.path.isabs(path) else os.path.join(model.results, path)
+    return os.path.join(model.results, chosen["best"]["series"])  # calibrate() records it relative to results
 
 
 def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, tag="", settings=(), max_stages=2):

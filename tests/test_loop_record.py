@@ -75,6 +75,9 @@ def test_the_errors_before_and_after_are_those_of_the_curves(ran):
     assert record["bic_baseline"] == pytest.approx(residual.bic(rss0, Y_MM.size, 0, scale), rel=1e-9)
     assert record["bic_margin"] == residual.BIC_MARGIN
     assert record["bic_after"] == record["stages"][0]["chosen"]["bic"]
+    # the chosen run's BIC with one switch parameter on (the baseline had none)
+    n = Y_MM.size
+    assert record["bic_after"] == pytest.approx(residual.bic(record["rmse_after"] ** 2 * n, n, 1, scale), rel=1e-9)
     assert record["bic_after"] < record["bic_baseline"] - residual.BIC_MARGIN
 
 
@@ -99,8 +102,28 @@ def test_the_first_stage_is_the_baselines_diagnosis_and_its_candidates(ran):
     assert chosen["rmse_after"] == record["rmse_after"] and chosen["r2_after"] == record["r2_after"]
     assert chosen["at_bound"] is False
     assert chosen["uncertainty"] == record["parameter_uncertainty"][record["switch"]]
+    assert stage["explained"] == diagnosis.get("explained")
     assert stage["candidates"] == record["candidates"]
-    assert {c["switch"] for c in record["candidates"]} == set(exp.switches), "every switch of the experiment tried"
+    # the switches whose signatures the diagnosed effects name come first, in the effects' order, then the rest
+    found = [e["effect"] for e in diagnosis["effects"]] or [diagnosis["effect"]]
+
+    def rank(name):
+        hits = [i for i, e in enumerate(found) if e in loop.SWITCHES[name].signatures]
+        return hits[0] if hits else len(found)
+
+    order = sorted(exp.switches, key=rank)
+    assert [c["switch"] for c in record["candidates"]] == order
+    assert order != sorted(exp.switches) and order != list(exp.switches), "the case tells the ranking from others"
+    n = Y_MM.size
+    scale = float(np.std(_total(Y_MM, k=HIDDEN_K)))
+    for c in record["candidates"]:
+        assert c["n_points_after"] == n
+        # BIC of the candidate's best run with one switch parameter, over the baseline's n points
+        assert c["bic"] == pytest.approx(residual.bic(c["rmse_after"] ** 2 * n, n, 1, scale), rel=1e-9, abs=1e-9)
+        # a rerun is results/resistance/<run>/series.csv, a candidate added to the base run loop/derived/<run>.csv
+        names = [os.path.basename(os.path.dirname(r["series"])) if r["series"].endswith("/series.csv")
+                 else os.path.splitext(os.path.basename(r["series"]))[0] for r in c["runs"][1:]]
+        assert names == [f"loop-{c['switch']}-{i}" for i in range(1, len(names) + 1)]
     for c in record["candidates"]:
         assert "best" not in c, "curves stay out of the record"
         assert c["bounds"] == list(loop.SWITCHES[c["switch"]].bounds)
@@ -124,3 +147,134 @@ def test_an_experiment_without_switches_is_refused():
     bare = dataclasses.replace(loop.EXPERIMENTS["specimen"], name="bare", switches=())
     with pytest.raises(SystemExit, match="'bare' has no model switch"):
         loop.close_loop(bare, "/nonexistent", "smoke", "/nonexistent.csv", max_runs=1, jobs=1, out_dir="/nonexistent")
+
+
+class Recording(StandIn):
+    """The stand-in, recording the resolution and settings each run is made with."""
+
+    seen = []
+
+    def run(self, run_name, *extra, tolerate_failure=False):
+        Recording.seen.append((self.resolution, self.settings))
+        return super().run(run_name, *extra, tolerate_failure=tolerate_failure)
+
+
+class RailFails(StandIn):
+    """The stand-in, whose runs with the rail panel's load on all fail (as a blown-up run does)."""
+
+    def run(self, run_name, *extra, tolerate_failure=False):
+        if any(a.startswith("rail_panel_load_kN=") for a in extra):
+            assert tolerate_failure
+            return None
+        return super().run(run_name, *extra, tolerate_failure=tolerate_failure)
+
+
+def _close(tmp_path, monkeypatch, model, q, **kw):
+    measured = tmp_path / "measured.csv"
+    pd.DataFrame({"displacement_mm": Y_MM, "resistance_kN": q}).to_csv(measured, index=False)
+    monkeypatch.setattr(loop, "Model", model)
+    StandIn.calls = []
+    results = tmp_path / "results"
+    return loop.close_loop(loop.EXPERIMENTS["resistance"], str(results), "smoke", str(measured), max_runs=1,
+                           jobs=1, out_dir=str(results / "loop"), **kw), results
+
+
+def test_every_run_is_made_at_the_resolution_and_settings_asked(tmp_path, monkeypatch):
+    Recording.seen = []
+    _close(tmp_path, monkeypatch, Recording, _total(Y_MM, uplift_kN_mm=100.0), settings=("seed=4",), max_stages=1)
+    assert len(Recording.seen) > 2
+    assert all(resolution == "smoke" and settings[0] == "seed=4" for resolution, settings in Recording.seen)
+
+
+def test_a_candidate_whose_runs_all_fail_is_listed_last_with_no_figures(tmp_path, monkeypatch):
+    record, _ = _close(tmp_path, monkeypatch, RailFails, _total(Y_MM, k=HIDDEN_K), max_stages=1)
+    last = record["candidates"][-1]
+    assert last["switch"] == "rail_panel_load_kN" and len(record["candidates"]) == 3
+    assert (last["value"], last["rmse_after"], last["r2_after"], last["n_points_after"], last["bic"]) == \
+        (None, None, None, 0, None)
+    assert last["failed_runs"] and last["runs"] == []
+    assert record["switch"] == "shoulder_pressure_coefficient", "the others are still tried and chosen from"
+
+
+def test_no_candidate_is_chosen_when_none_beats_the_margin(tmp_path, monkeypatch):
+    # the baseline itself under noise: every candidate fits a little of the noise, none by the BIC margin
+    noise = np.random.default_rng(11).normal(0.0, 0.05, Y_MM.size)
+    record, results = _close(tmp_path, monkeypatch, StandIn, _total(Y_MM) + noise, max_stages=2)
+    assert record["mechanism"] == "none" and record["switch"] is None and record["switches"] == []
+    assert record["parameters"] == {} and record["at_bound"] is None
+    assert record["stopped_because"] == "no candidate of stage 1 beat its base by the BIC margin"
+    assert record["rmse_after"] == record["rmse_before"] and record["bic_after"] == record["bic_baseline"]
+    (stage,) = record["stages"]
+    assert stage["chosen"] is None
+    best = min(c["bic"] for c in record["candidates"])
+    assert best > record["bic_baseline"] - residual.BIC_MARGIN
+    assert os.path.getsize(results / "loop" / "resistance.png") > 0
+
+
+def test_a_baseline_already_run_is_not_run_again(tmp_path, monkeypatch):
+    exp = loop.EXPERIMENTS["resistance"]
+    folder = tmp_path / "results" / exp.baseline[0] / exp.baseline[1]
+    folder.mkdir(parents=True)
+    pd.DataFrame({"displacement_mm": Y_MM, "resistance_kN": _total(Y_MM)}).to_csv(folder / "series.csv", index=False)
+    StandIn.calls = []
+    model = StandIn(exp, str(tmp_path / "results"), "smoke", str(folder / "series.csv"))
+    assert model.baseline() == str(folder / "series.csv")
+    assert StandIn.calls == [], "no run"
+
+
+class CountingLock:
+    """A stand-in for loop.BED_LOCK that counts how often it is held."""
+
+    def __init__(self):
+        self.held = 0
+
+    def __enter__(self):
+        self.held += 1
+
+    def __exit__(self, *exc):
+        return False
+
+
+@pytest.mark.parametrize("name, locked", [("resistance", 1), ("track", 1), ("specimen", 0)])
+def test_the_bed_experiments_baselines_wait_for_the_bed(tmp_path, monkeypatch, name, locked):
+    # the resistance and track baselines share the settled bed: one builds it while the other waits
+    exp = loop.EXPERIMENTS[name]
+    lock = CountingLock()
+    monkeypatch.setattr(loop, "BED_LOCK", lock)
+    measured = tmp_path / "measured.csv"
+    pd.DataFrame({exp.x: [0.0, 1.0], exp.y: [0.0, 1.0]}).to_csv(measured, index=False)
+    model = loop.Model(exp, str(tmp_path), "smoke", str(measured))
+    folder = tmp_path / exp.baseline[0] / exp.baseline[1]
+    folder.mkdir(parents=True)
+    (folder / "series.csv").write_text("x\n")
+    assert model.baseline() == str(folder / "series.csv")
+    assert lock.held == locked
+
+
+def test_an_added_element_is_written_beside_the_base_run_and_said(tmp_path, capsys):
+    exp = loop.EXPERIMENTS["resistance"]
+    switch = loop.SWITCHES["shoulder_pressure_coefficient"]
+    results = tmp_path / "results"
+    base = results / "resistance" / "base"
+    base.mkdir(parents=True)
+    pd.DataFrame({"displacement_mm": Y_MM, "resistance_kN": _total(Y_MM)}).to_csv(base / "series.csv", index=False)
+    (base / "summary.json").write_text(json.dumps({"end_face_resistance_max_per_unit_K_kN": 0.33,
+                                                   "shoulder_mobilisation_mm": 1.0, "shoulder_pressure_coefficient": 0.0}))
+    model = loop.Model(exp, str(results), "smoke", os.path.join(loop.ROOT, exp.measured))
+    path = model.added_run(str(base / "series.csv"), switch, 2.0, "loop-x-1", str(results / "loop"))
+    assert path == str(results / "loop" / "derived" / "loop-x-1.csv")
+    derived = pd.read_csv(path)
+    assert np.allclose(derived["resistance_kN"], _total(Y_MM, k=2.0), atol=1e-7)
+    assert np.allclose(derived["added_resistance_kN"], derived["resistance_kN"] - _total(Y_MM), atol=1e-7)
+    said = capsys.readouterr().out
+    assert said == ("loop (resistance): loop-x-1 shoulder_pressure_coefficient=2.0 added to "
+                    f"{os.path.join('resistance', 'base', 'series.csv')} (no rerun: the element changes nothing "
+                    "in the simulation)\n")
+    # a base run without the columns the element is added to: rerun instead (None), nothing written
+    for columns in ({"displacement_mm": Y_MM}, {"resistance_kN": Y_MM}):
+        pd.DataFrame(columns).to_csv(base / "series.csv", index=False)
+        assert model.added_run(str(base / "series.csv"), switch, 2.0, "loop-x-2", str(results / "loop")) is None
+    assert not os.path.exists(results / "loop" / "derived" / "loop-x-2.csv")
+    assert model.added_run(None, switch, 2.0, "loop-x-3", str(results / "loop")) is None, "no base run"
+    assert model.added_run(str(base / "series.csv"), loop.SWITCHES["rail_panel_load_kN"], 1.0, "loop-x-4",
+                           str(results / "loop")) is None, "a switch with no added element"

@@ -165,6 +165,7 @@ def test_a_stage_keeps_its_winner_only_beyond_the_bic_margin():
     assert margin > 0
     assert loop.beats_by_margin(base - margin - 1e-6, base), "just beyond the margin: kept"
     assert not loop.beats_by_margin(base - margin + 1e-6, base), "just short of it: a better fit, not evidence"
+    assert not loop.beats_by_margin(base - margin, base), "at the margin exactly: not beyond it"
     assert not loop.beats_by_margin(base - 0.5 * margin, base)
     assert not loop.beats_by_margin(None, base), "a candidate whose runs all failed"
 
