@@ -283,3 +283,66 @@ def test_a_posterior_resting_on_one_sample_pins_nothing(weights, pinned):
     assert all(q["sd"] < 0.2 for q in post["parameters"].values())
     assert all(q["pinned"] == pinned for q in post["parameters"].values()), post
     assert [post["parameters"][n]["mean"] for n in ("a", "b")] == pytest.approx(np.array(weights) @ np.array(data))
+
+
+def _posterior(weights, data, low=(0.0, 10.0), high=(1.0, 30.0)):
+    system = types.SimpleNamespace(param_names=["a", "b"], param_min=list(low), param_max=list(high), param_data=data)
+    return gl.posterior(types.SimpleNamespace(system=system, inference=types.SimpleNamespace(posterior=weights)))
+
+
+def test_the_posterior_is_the_weighted_samples_moments():
+    data = [[0.2, 12.0], [0.4, 20.0], [0.9, 28.0]]
+    weights = [2.0, 1.0, 1.0]  # unnormalised, as GrainLearning may hand them over
+    post = _posterior(weights, data)
+    w = np.array(weights) / 4.0
+    mean = w @ np.array(data)
+    sd = np.sqrt(w @ (np.array(data) - mean) ** 2)
+    for i, name in enumerate(("a", "b")):
+        q = post["parameters"][name]
+        assert q["mean"] == pytest.approx(mean[i], rel=1e-12) and q["sd"] == pytest.approx(sd[i], rel=1e-12)
+        assert (q["low"], q["high"]) == ((0.0, 10.0)[i], (1.0, 30.0)[i])
+    assert post["effective_sample_size"] == pytest.approx(1.0 / np.sum(w ** 2), rel=1e-12)
+    assert post["samples"] == [{"a": 0.2, "b": 12.0, "weight": 0.5}, {"a": 0.4, "b": 20.0, "weight": 0.25},
+                               {"a": 0.9, "b": 28.0, "weight": 0.25}]
+    assert post["most_probable"] == {"a": 0.2, "b": 12.0}, "the sample of largest weight, not the first"
+    assert _posterior([1.0, 1.0, 3.0], data)["most_probable"] == {"a": 0.9, "b": 28.0}
+
+
+@pytest.mark.parametrize("share, pinned", [(0.99, True), (1.01, False)])
+def test_pinned_is_an_sd_below_a_fifth_of_the_range(share, pinned):
+    # two equal samples at mean -+ d: SD d; d at just under and just over PINNED_FRACTION of each range
+    from calibration import loop
+
+    d_a, d_b = share * loop.PINNED_FRACTION * 1.0, share * loop.PINNED_FRACTION * 20.0
+    post = _posterior([1.0, 1.0], [[0.5 - d_a, 20.0 - d_b], [0.5 + d_a, 20.0 + d_b]])
+    assert post["effective_sample_size"] == pytest.approx(2.0)
+    assert post["parameters"]["a"]["sd"] == pytest.approx(d_a) and post["parameters"]["b"]["sd"] == pytest.approx(d_b)
+    assert [post["parameters"][n]["pinned"] for n in ("a", "b")] == [pinned, pinned]
+
+
+def test_the_contracts_system_entry_names_its_knobs_reference_and_folders(tmp_path):
+    c = gl.CONTRACTS["resistance"]
+    system = c.system(str(tmp_path / "gl"), 12.0)
+    assert system["param_names"] == [q.name for q in c.parameters] == list(knobs.KNOBS["resistance"])
+    assert system["param_min"] == [q.low for q in c.parameters] and system["param_max"] == [q.high for q in c.parameters]
+    assert system["num_samples"] == 12 and isinstance(system["num_samples"], int)
+    assert system["obs_data_file"] == str(tmp_path / "gl" / "resistance_reference.txt")
+    assert os.path.exists(system["obs_data_file"]), "the reference is written where it is named"
+    assert system["obs_names"] == ["resistance_kN"] and system["ctrl_name"] == "displacement_mm"
+    assert system["sim_name"] == "resistance"
+    assert system["sim_data_dir"] == str(tmp_path / "gl" / "sim_data") and system["sim_data_file_ext"] == ".txt"
+    assert set(system) == {"param_names", "param_min", "param_max", "num_samples", "obs_data_file", "obs_names",
+                           "ctrl_name", "sim_name", "sim_data_dir", "sim_data_file_ext"}
+
+
+def test_a_switch_knob_takes_the_loops_bounds_unit_and_mechanism():
+    from calibration import loop
+
+    s = loop.SWITCHES["sleeper_uplift_stiffness_kN_mm"]
+    q = gl._switch("sleeper_uplift_stiffness_kN_mm")
+    assert (q.name, q.unit, q.low, q.high, q.meaning) == (s.name, s.unit, s.bounds[0], s.bounds[1], s.mechanism)
+    assert isinstance(q.low, float) and isinstance(q.high, float)
+    assert gl._switch("sleeper_uplift_stiffness_kN_mm", "the rails").meaning == "the rails"
+    assert gl.contract("track") is gl.CONTRACTS["track"]
+    with pytest.raises(SystemExit, match="unknown experiment 'bed'; known: specimen, resistance, track"):
+        gl.contract("bed")
