@@ -145,3 +145,51 @@ def test_an_inverse_switch_scans_its_grid_in_order_and_steps_in_the_inverse(tmp_
     jac = (5000.0 - 1000.0) * G / (near_u - best_u)
     step = np.dot((2500.0 - 1000.0) * G, jac) / np.dot(jac, jac)
     assert model.calls[-1][2] == pytest.approx(1.0 / (best_u + step), rel=1e-9)
+
+
+class Noisy(Linear):
+    """Linear, with a fixed noise on the measured curve (the runs stay noise-free)."""
+
+    def __init__(self, tmp_path, hidden, noise):
+        super().__init__(tmp_path, hidden)
+        self.ym = hidden * G + noise
+
+
+@pytest.mark.parametrize("name, hidden", [("rail_panel_load_kN", 2.5), ("bond_viscosity", 2500.0)])
+def test_the_uncertainty_is_the_gauss_newton_sd_written_out(tmp_path, name, hidden):
+    from analysis import residual
+
+    switch = loop.SWITCHES[name]
+    noise = np.random.default_rng(3).normal(0.0, 0.02 * hidden, X.size)
+    model = Noisy(tmp_path, hidden, noise)
+    result = _calibrate(model, name=name, max_runs=2)
+    u = result["uncertainty"]
+    best = result["best"]
+    # the run nearest the best in the search variable u, the baseline (u = 0) included
+    runs = [(0.0, 0.0)] + [(switch.to_u(r["value"]), r["value"]) for r in result["runs"][1:]]
+    near_u, near_value = min((r for r in runs if r[1] != best["value"]), key=lambda r: abs(r[0] - best["u"]))
+    jac = (near_value - best["value"]) * G / (near_u - best["u"])
+    e = model.ym - best["value"] * G
+    phi = residual.ar1_fit(e)[0]
+    sd_u = np.sqrt(np.dot(e, e) / (X.size - 1) * (1 + phi) / (1 - phi) / np.dot(jac, jac))
+    dvalue_du = -1.0 / best["u"] ** 2 if switch.inverse else 1.0
+    assert u["sd_u"] == pytest.approx(sd_u, rel=1e-9)
+    # du/dvalue by a central difference of from_u, which rounds to 12 digits: ~1e-6 of its own error
+    assert u["sd"] == pytest.approx(abs(dvalue_du) * sd_u, rel=1e-5)
+    assert u["residual_lag1"] == pytest.approx(phi, rel=1e-12) and u["n_points"] == X.size
+    assert u["unit"] == switch.unit and u["method"].startswith("Gauss-Newton")
+    lo_u, hi_u = switch.u_bounds()
+    assert u["pinned"] is bool(sd_u < loop.PINNED_FRACTION * abs(hi_u - lo_u) and u["sd"] < abs(best["value"]))
+    assert u["pinned"] is True, "2 % noise on 100 points pins either parameter"
+
+
+def test_the_uncertainty_needs_three_shared_points(tmp_path):
+    switch = loop.SWITCHES["rail_panel_load_kN"]
+    m = np.linspace(1.0, 2.0, 10)
+    best = {"u": 1.0, "value": 1.0, "curve": m + 0.01 * np.sin(np.arange(10))}
+    for shared, none in ((2, True), (3, False)):
+        near = {"u": 2.0, "value": 2.0, "curve": np.where(np.arange(10) < shared, 2 * m, np.nan)}
+        result = loop.parameter_uncertainty(switch, m, np.ones(10, bool), best, [best, near])
+        assert (result is None) is none, shared
+        if not none:
+            assert result["n_points"] == 3

@@ -278,3 +278,81 @@ def test_an_added_element_is_written_beside_the_base_run_and_said(tmp_path, caps
     assert model.added_run(None, switch, 2.0, "loop-x-3", str(results / "loop")) is None, "no base run"
     assert model.added_run(str(base / "series.csv"), loop.SWITCHES["rail_panel_load_kN"], 1.0, "loop-x-4",
                            str(results / "loop")) is None, "a switch with no added element"
+
+
+class FigureArgs:
+    """A stand-in for loop.loop_figure that keeps what it was asked to draw."""
+
+    def __init__(self):
+        self.calls = []
+
+    def __call__(self, x, measured, before, after, x_label, y_label, path, title, after_label, after_residual_label):
+        self.calls.append(dict(x=x, measured=measured, before=before, after=after, labels=(x_label, y_label),
+                               path=path, title=title, after_label=after_label, residual_label=after_residual_label))
+
+
+def test_the_figure_shows_the_chosen_mechanism(tmp_path, monkeypatch):
+    figure = FigureArgs()
+    monkeypatch.setattr(loop, "loop_figure", figure)
+    record, results = _close(tmp_path, monkeypatch, StandIn, _total(Y_MM, k=HIDDEN_K), max_stages=1)
+    (call,) = figure.calls
+    assert call["path"] == str(results / "loop" / "resistance.png") and call["title"] == "closed loop: resistance"
+    assert call["labels"] == ("displacement_mm", "resistance_kN")
+    assert call["after_label"] == f"shoulder_pressure_coefficient={record['parameters']['shoulder_pressure_coefficient']:.4g}"
+    assert call["residual_label"] == "residual after"
+    np.testing.assert_allclose(call["x"], Y_MM)
+    np.testing.assert_allclose(call["before"], _total(Y_MM), atol=1e-7)
+    np.testing.assert_allclose(call["after"], _total(Y_MM, k=HIDDEN_K), atol=1e-6)
+
+
+def test_the_figure_shows_the_best_tried_when_none_is_chosen(tmp_path, monkeypatch):
+    figure = FigureArgs()
+    monkeypatch.setattr(loop, "loop_figure", figure)
+    noise = np.random.default_rng(11).normal(0.0, 0.05, Y_MM.size)
+    record, _ = _close(tmp_path, monkeypatch, StandIn, _total(Y_MM) + noise, max_stages=1)
+    (call,) = figure.calls
+    best = min(record["candidates"], key=lambda c: c["bic"])
+    assert call["after_label"] == f"best tried, not chosen: {best['switch']}={best['value']:.4g}"
+    assert call["residual_label"] == "residual, best tried (not chosen)"
+    assert not np.allclose(call["after"], call["before"]), "the best tried curve, not the baseline"
+
+
+class AllFail(StandIn):
+    """The stand-in, whose every candidate run fails; the baseline runs."""
+
+    def run(self, run_name, *extra, tolerate_failure=False):
+        if extra:
+            return None
+        return super().run(run_name, *extra, tolerate_failure=tolerate_failure)
+
+
+def test_the_figure_says_when_no_mechanism_could_be_run(tmp_path, monkeypatch):
+    figure = FigureArgs()
+    monkeypatch.setattr(loop, "loop_figure", figure)
+    monkeypatch.setitem(loop.SWITCHES, "shoulder_pressure_coefficient", dataclasses.replace(
+        loop.SWITCHES["shoulder_pressure_coefficient"], added=None))  # rerun too, so that it fails as well
+    record, _ = _close(tmp_path, monkeypatch, AllFail, _total(Y_MM, k=HIDDEN_K), max_stages=1)
+    assert all(c["bic"] is None for c in record["candidates"]) and record["mechanism"] == "none"
+    (call,) = figure.calls
+    assert call["after_label"] == "no mechanism could be run" and call["residual_label"] == "residual after"
+    np.testing.assert_allclose(call["after"], call["before"])
+
+
+def test_a_measured_curve_in_the_repository_is_named_relative_to_it(tmp_path, monkeypatch):
+    exp = loop.EXPERIMENTS["resistance"]
+    monkeypatch.setattr(loop, "Model", StandIn)
+    StandIn.calls = []
+    record = loop.close_loop(exp, str(tmp_path / "results"), "smoke", os.path.join(loop.ROOT, exp.measured),
+                             max_runs=0, jobs=1, out_dir=str(tmp_path / "results" / "loop"), max_stages=1)
+    assert record["measured"] == exp.measured == os.path.join("calibration", "resistance", "insitu_curve.csv")
+
+
+def test_a_later_stages_runs_are_tagged_with_their_stage(tmp_path, monkeypatch):
+    record, _ = _close(tmp_path, monkeypatch, StandIn, _total(Y_MM, uplift_kN_mm=100.0, k=4.0), max_stages=2,
+                       tag="T-")
+    first, second = record["stages"]
+    for stage, prefix in ((first, "loop-T-"), (second, "loop-T-s2-")):
+        for c in stage["candidates"]:
+            for run in c["runs"][1:]:
+                assert f"{prefix}{c['switch']}-" in run["series"], (prefix, run["series"])
+    assert second["base"] != first["base"], "stage 2 stands on stage 1's chosen run"
