@@ -4,12 +4,14 @@ The model stands in for the script: the curve at a switch value v is v * g(x) (l
 step from the probe lands on the hidden value exactly), and the test says which runs fail or end early. Every
 figure of the result is recomputed here from that response.
 """
+import json
 import os
 
 import numpy as np
 import pytest
 
 from calibration import loop
+from lib import shoulder
 
 X = np.linspace(0.0, 6.0, 100)
 G = 1.0 + np.sqrt(X)  # the response per unit of the switch's parameter
@@ -177,7 +179,9 @@ def test_the_uncertainty_is_the_gauss_newton_sd_written_out(tmp_path, name, hidd
     # du/dvalue by a central difference of from_u, which rounds to 12 digits: ~1e-6 of its own error
     assert u["sd"] == pytest.approx(abs(dvalue_du) * sd_u, rel=1e-5)
     assert u["residual_lag1"] == pytest.approx(phi, rel=1e-12) and u["n_points"] == X.size
-    assert u["unit"] == switch.unit and u["method"].startswith("Gauss-Newton")
+    assert u["unit"] == switch.unit
+    assert u["method"] == ("Gauss-Newton: secant Jacobian through the best run and its nearest, residual variance "
+                           "RSS/(n-1) x (1+phi)/(1-phi)")
     lo_u, hi_u = switch.u_bounds()
     assert u["pinned"] is bool(sd_u < loop.PINNED_FRACTION * abs(hi_u - lo_u) and u["sd"] < abs(best["value"]))
     assert u["pinned"] is True, "2 % noise on 100 points pins either parameter"
@@ -193,3 +197,46 @@ def test_the_uncertainty_needs_three_shared_points(tmp_path):
         assert (result is None) is none, shared
         if not none:
             assert result["n_points"] == 3
+
+
+def test_a_run_short_of_the_end_still_steps_on_the_points_it_shares(tmp_path):
+    # every run covers the first 85 of 100 points: the step uses those, and lands on the hidden value
+    result = _calibrate(Linear(tmp_path, hidden=2.5, covered=85), max_runs=2)
+    assert result["value"] == pytest.approx(2.5, rel=1e-12) and result["failed_runs"] == []
+
+
+def test_a_response_that_does_not_move_stops_the_steps(tmp_path):
+    class Flat(Linear):
+        def curve(self, path):
+            return 0.5 * G
+
+    model = Flat(tmp_path, hidden=2.5)
+    # the switch changes nothing: the probe's curve is the baseline's, the secant is zero
+    result = loop.calibrate(model, loop.SWITCHES["rail_panel_load_kN"], 0.5 * G, np.ones(X.size, bool), 3, "T-")
+    assert len(model.calls) == 1 and result["value"] == loop.SWITCHES["rail_panel_load_kN"].probe
+
+
+def test_a_run_that_ends_early_is_recorded_with_its_value(tmp_path):
+    probe = loop.SWITCHES["rail_panel_load_kN"].probe
+    (run,) = _calibrate(Linear(tmp_path, hidden=2.5, covered=10), max_runs=0)["failed_runs"]
+    assert run == {"value": probe, "failed": True, "why": f"covers 10 of {X.size} measured points"}
+
+
+def test_the_search_variable_of_an_inverse_switch():
+    viscosity = loop.SWITCHES["bond_viscosity"]
+    lo, hi = viscosity.bounds
+    assert viscosity.u_bounds() == (1.0 / hi, 1.0 / lo)
+    assert viscosity.from_u(0.0) == 0.0 and viscosity.to_u(0.0) == 0.0, "0 is the switch off either way"
+    assert viscosity.from_u(viscosity.to_u(3000.0)) == 3000.0
+    rail = loop.SWITCHES["rail_panel_load_kN"]
+    assert rail.u_bounds() == rail.bounds and rail.from_u(0.0) == 0.0
+
+
+def test_the_end_faces_of_a_run_that_did_not_record_the_coefficient(tmp_path):
+    # a summary that names the end faces' force and mobilisation but not K (off): they are added
+    (tmp_path / "summary.json").write_text(json.dumps({"end_face_resistance_max_per_unit_K_kN": 0.4,
+                                                      "shoulder_mobilisation_mm": 2.0}))
+    y = np.array([0.0, 1.0, 4.0])
+    added = loop.shoulder_end_faces_added(2.5, str(tmp_path), y)
+    np.testing.assert_allclose(added, 2.5 * 0.4 * shoulder.mobilised_fraction(y, 2.0))
+    assert not np.allclose(added, 2.5 * 0.4 * shoulder.mobilised_fraction(y, 1.0)), "the run's own mobilisation"

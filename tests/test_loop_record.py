@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 
 from analysis import residual
+from analysis.io import AnalysisInputError
 from analysis.stress_strain import r_squared
 from calibration import loop
 from tests.test_loop_stages import StandIn, _total
@@ -170,6 +171,7 @@ class RailFails(StandIn):
 
 
 def _close(tmp_path, monkeypatch, model, q, **kw):
+    tmp_path.mkdir(parents=True, exist_ok=True)
     measured = tmp_path / "measured.csv"
     pd.DataFrame({"displacement_mm": Y_MM, "resistance_kN": q}).to_csv(measured, index=False)
     monkeypatch.setattr(loop, "Model", model)
@@ -356,3 +358,46 @@ def test_a_later_stages_runs_are_tagged_with_their_stage(tmp_path, monkeypatch):
             for run in c["runs"][1:]:
                 assert f"{prefix}{c['switch']}-" in run["series"], (prefix, run["series"])
     assert second["base"] != first["base"], "stage 2 stands on stage 1's chosen run"
+
+
+def test_the_model_reads_curves_of_two_rows_or_more_and_cuts_them_to_their_range(tmp_path):
+    exp = loop.EXPERIMENTS["resistance"]
+    measured = tmp_path / "measured.csv"
+    pd.DataFrame({exp.x: Y_MM, exp.y: _total(Y_MM)}).to_csv(measured, index=False)
+    model = loop.Model(exp, str(tmp_path), "smoke", str(measured))
+    assert model.y_sim == exp.y
+    run = tmp_path / "run.csv"
+    pd.DataFrame({exp.x: [1.0, 3.0], exp.y: [2.0, 4.0]}).to_csv(run, index=False)  # two rows: enough
+    curve = model.curve(str(run))
+    inside = (Y_MM >= 1.0) & (Y_MM <= 3.0)
+    np.testing.assert_allclose(curve[inside], 1.0 + Y_MM[inside], atol=1e-12)
+    assert np.all(np.isnan(curve[~inside])), "no extrapolation past the run's own range"
+    pd.DataFrame({exp.x: [1.0], exp.y: [2.0]}).to_csv(run, index=False)
+    with pytest.raises(AnalysisInputError, match="row"):
+        model.curve(str(run))
+    pd.DataFrame({exp.x: [1.0], exp.y: [2.0]}).to_csv(measured, index=False)
+    with pytest.raises(AnalysisInputError, match="row"):
+        loop.Model(exp, str(tmp_path), "smoke", str(measured))
+    track = loop.EXPERIMENTS["track"]
+    pd.DataFrame({track.x: [0.0, 1.0], track.y: [0.0, 1.0]}).to_csv(measured, index=False)
+    assert loop.Model(track, str(tmp_path), "smoke", str(measured)).y_sim == "ballast_velocity_m_s", \
+        "the track's run is compared in its own column"
+
+
+def test_the_stop_reasons_are_said_in_full(tmp_path, monkeypatch):
+    record, _ = _close(tmp_path / "a", monkeypatch, StandIn, _total(Y_MM, k=HIDDEN_K), max_stages=2)
+    assert record["stopped_because"] == "the residual left is at the measured curve's precision"
+    noise = np.random.default_rng(5).normal(0.0, 0.02, Y_MM.size)
+    record, _ = _close(tmp_path / "b", monkeypatch, StandIn, _total(Y_MM, rail_kN=2.0) + noise, max_stages=3)
+    assert record["stopped_because"] == "the residual left is noise (no effect, explained)"
+    record, _ = _close(tmp_path / "c", monkeypatch, StandIn, _total(Y_MM, uplift_kN_mm=100.0, k=4.0), max_stages=1)
+    assert record["stopped_because"] == "--stages 1 reached"
+
+
+def test_a_later_stage_runs_with_the_chosen_switch_on(tmp_path, monkeypatch):
+    Recording.seen = []
+    record, _ = _close(tmp_path, monkeypatch, Recording, _total(Y_MM, uplift_kN_mm=100.0, k=4.0), max_stages=2)
+    first = record["stages"][0]["chosen"]
+    on = loop.SWITCHES[first["switch"]].argument(first["value"])
+    later = [settings for _, settings in Recording.seen if settings]
+    assert later and all(settings == (on,) for settings in later), (on, later[:2])
