@@ -311,8 +311,8 @@ def parameter_uncertainty(switch, m, mask, best, runs):
     variance = float(np.dot(e, e)) / (n - 1) * (1 + phi) / (1 - phi)
     sd_u = float(np.sqrt(variance / np.dot(jac, jac)))
     u = best["u"]
-    h = max(abs(u), 1e-12) * 1e-6
-    dvalue_du = (switch.from_u(u + h) - switch.from_u(u - h)) / (2 * h) if u - h != 0 and u + h != 0 else 1.0
+    h = max(abs(u), 1e-12) * 1e-6  # u +- h is never 0, so from_u never takes the switch off
+    dvalue_du = (switch.from_u(u + h) - switch.from_u(u - h)) / (2 * h)
     lo_u, hi_u = switch.u_bounds()
     return {"sd": abs(dvalue_du) * sd_u, "sd_u": sd_u, "unit": switch.unit, "residual_lag1": phi, "n_points": n,
             # pinned: known to a fifth of the searched range and to better than its own size
@@ -411,7 +411,7 @@ def beats_by_margin(candidate_bic, base_bic):
     return candidate_bic is not None and candidate_bic < base_bic - residual.BIC_MARGIN
 
 
-def _stage(model, exp, base, diagnosis, remaining, mask, max_runs, jobs, out_dir, tag):
+def _stage(model, base, diagnosis, remaining, mask, max_runs, jobs, out_dir, tag):
     """One stage: calibrate every remaining switch on top of ``base``, choose.
 
     ``base`` holds the stage's base run: its series (``csv``), curve on the
@@ -494,7 +494,7 @@ def close_loop(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, 
             break
         stage_model = Model(exp, results, resolution, measured_csv,
                             tuple(settings) + tuple(SWITCHES[c["switch"]].argument(c["value"]) for c in on))
-        stage = _stage(stage_model, exp, base, diagnosis, remaining, mask, max_runs, jobs, out_dir,
+        stage = _stage(stage_model, base, diagnosis, remaining, mask, max_runs, jobs, out_dir,
                        f"{tag}s{len(stages) + 1}-" if stages else tag)
         stages.append(stage)
         if stage["chosen"] is None:

@@ -96,6 +96,7 @@ def test_the_first_stage_is_the_baselines_diagnosis_and_its_candidates(ran):
     (stage,) = record["stages"]
     assert stage["stage"] == 1 and stage["base"] == record["baseline"]
     assert stage["effect"] == record["effect"] and stage["effects"] == json.loads(json.dumps(diagnosis["effects"]))
+    assert stage["effect_parameters"] == record["effect_parameters"]
     assert stage["rmse_before"] == record["rmse_before"] and stage["r2_before"] == record["r2_before"]
     assert stage["bic_before"] == record["bic_baseline"]
     chosen = stage["chosen"]
@@ -401,3 +402,12 @@ def test_a_later_stage_runs_with_the_chosen_switch_on(tmp_path, monkeypatch):
     on = loop.SWITCHES[first["switch"]].argument(first["value"])
     later = [settings for _, settings in Recording.seen if settings]
     assert later and all(settings == (on,) for settings in later), (on, later[:2])
+
+
+def test_the_figure_names_every_chosen_mechanism(tmp_path, monkeypatch):
+    figure = FigureArgs()
+    monkeypatch.setattr(loop, "loop_figure", figure)
+    record, _ = _close(tmp_path, monkeypatch, StandIn, _total(Y_MM, uplift_kN_mm=100.0, k=4.0), max_stages=2)
+    assert len(record["switches"]) == 2
+    (call,) = figure.calls
+    assert call["after_label"] == " + ".join(f"{name}={record['parameters'][name]:.4g}" for name in record["switches"])

@@ -87,7 +87,7 @@ def test_two_hidden_mechanisms_are_found_one_stage_after_the_other(tmp_path, mon
     assert second["rmse_before"] == pytest.approx(first["chosen"]["rmse_after"]), "stage 2 starts from stage 1's choice"
     assert record["rmse_after"] < first["chosen"]["rmse_after"], "the second mechanism lowers the error further"
     assert record["bic_after"] < first["chosen"]["bic"] - loop.residual.BIC_MARGIN
-    assert " + " in record["mechanism"]
+    assert record["mechanism"] == " + ".join(loop.SWITCHES[name].mechanism for name in record["switches"])
     # stage 2 tries only what stage 1 left, with stage 1's switch on in every run
     assert first["chosen"]["switch"] not in {c["switch"] for c in second["candidates"]}
     assert os.path.exists(tmp_path / "results" / "loop" / "resistance.json")
