@@ -346,3 +346,13 @@ def test_a_switch_knob_takes_the_loops_bounds_unit_and_mechanism():
     assert gl.contract("track") is gl.CONTRACTS["track"]
     with pytest.raises(SystemExit, match="unknown experiment 'bed'; known: specimen, resistance, track"):
         gl.contract("bed")
+
+
+def test_a_reference_without_the_contracts_columns_is_refused_by_name(tmp_path):
+    import dataclasses
+
+    frame = pd.DataFrame({"strain": [0.0, 0.01, 0.02], "stress": [0.0, 1.0, 2.0]})  # no stress_MPa
+    c = dataclasses.replace(gl.CONTRACTS["specimen"], frame=lambda: frame)
+    with pytest.raises(SystemExit, match=r"has no column \['stress_MPa'\]"):
+        gl.reference_file(c, str(tmp_path))
+    assert not os.listdir(tmp_path), "nothing written"

@@ -411,3 +411,50 @@ def test_the_figure_names_every_chosen_mechanism(tmp_path, monkeypatch):
     assert len(record["switches"]) == 2
     (call,) = figure.calls
     assert call["after_label"] == " + ".join(f"{name}={record['parameters'][name]:.4g}" for name in record["switches"])
+
+
+def test_the_command_loops_writes_its_summary_and_keeps_the_others(tmp_path, monkeypatch, capsys):
+    measured = tmp_path / "measured.csv"
+    pd.DataFrame({"displacement_mm": Y_MM, "resistance_kN": _total(Y_MM, k=HIDDEN_K)}).to_csv(measured, index=False)
+    results = tmp_path / "results"
+    (results / "loop").mkdir(parents=True)
+    (results / "loop" / "summary.json").write_text(json.dumps({"specimen": {"mechanism": "none"}}))
+    monkeypatch.setattr(loop, "Model", Recording)
+    monkeypatch.setattr(loop, "RUN_SLOTS", loop.RUN_SLOTS)  # main() rebinds it: restored after the test
+    Recording.seen, StandIn.calls = [], []
+    loop.main(["--experiments", "resistance", "--results", str(results), "--resolution", "smoke",
+               "--measured", f"resistance={measured}", "--max-runs", "1", "--jobs", "1", "--stages", "1",
+               "--tag", "T-", "--set", "seed=4"])
+    out = capsys.readouterr().out
+    record = json.loads((results / "loop" / "resistance.json").read_text())
+    summary = json.loads((results / "loop" / "summary.json").read_text())
+    assert summary["specimen"] == {"mechanism": "none"}, "an experiment looped before keeps its entry"
+    keys = ("effect", "mechanism", "switch", "switches", "parameters", "parameter_uncertainty", "at_bound",
+            "rmse_before", "rmse_after", "r2_before", "r2_after", "measured", "figure")
+    assert summary["resistance"] == {k: record[k] for k in keys}
+    assert record["switch"] == "shoulder_pressure_coefficient" and len(record["stages"]) == 1, "--stages 1"
+    assert all(r == "smoke" and s == ("seed=4",) for r, s in Recording.seen), "--resolution and --set reach every run"
+    assert all("loop-T-" in run["series"] for c in record["candidates"] for run in c["runs"][1:]), "--tag"
+    assert loop.RUN_SLOTS._initial_value == 1, "--jobs bounds the runs at once"
+    line = (f"loop resistance: effect {record['effect']}, mechanism {record['mechanism']} {record['parameters']}; "
+            f"RMSE {record['rmse_before']:.4g} -> {record['rmse_after']:.4g}, R2 {record['r2_before']:.3f} -> "
+            f"{record['r2_after']:.3f}")
+    assert line in out.splitlines()
+    assert json.loads(out[out.index("\n{") + 1:]) == summary, "the summary is printed as written"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--max-runs", "-1"], "--max-runs must be >= 0"),
+    (["--stages", "0"], "--stages must be >= 1"),
+    (["--measured", "resistance"], "expected EXPERIMENT=CSV"),
+    (["--measured", "bed=x.csv"], "expected EXPERIMENT=CSV with EXPERIMENT one of specimen, resistance, track"),
+    (["--measured", "resistance=/nonexistent.csv"], "no such file"),
+])
+def test_the_command_refuses_bad_arguments_before_any_run(tmp_path, monkeypatch, capsys, args, message):
+    monkeypatch.setattr(loop, "Model", StandIn)
+    monkeypatch.setattr(loop, "RUN_SLOTS", loop.RUN_SLOTS)
+    StandIn.calls = []
+    with pytest.raises(SystemExit) as exc:
+        loop.main(["--experiments", "resistance", "--results", str(tmp_path), *args])
+    assert exc.value.code == 2 and message in capsys.readouterr().err
+    assert StandIn.calls == [] and not (tmp_path / "loop").exists()

@@ -43,6 +43,39 @@ STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no_tests", 33: "no_tests"
 
 # Survivors that cannot change any observable behaviour: mutant name -> why. Each was read, not guessed.
 EQUIVALENT = {
+    **{f"calibration.grainlearning.x_posterior__mutmut_{n}": "np.asarray without dtype=float: GrainLearning's "
+       "weights and samples are floats, and integer weights are divided by their float sum at once"
+       for n in (4, 6, 11, 13)},
+    # calibration/loop.py (judged on the mutants of 2026-12-22's run; docs/testing.md)
+    **{f"calibration.loop.xǁModelǁadded_run__mutmut_{n}": "print's flush changed or dropped: the same line is "
+       "printed, only when it reaches the terminal changes" for n in (36, 38, 44)},
+    "calibration.loop.xǁModelǁadded_run__mutmut_17": "to_numpy(None) for to_numpy(float): the x column is read "
+                                                     "as float64 already (read_columns' numeric columns)",
+    "calibration.loop.x_parameter_uncertainty__mutmut_6": "`is not best or u != best u` for `and`: the runs hold "
+        "no two at the same u (the scan's values differ, and a step within 1e-3 of the range of a run is not "
+        "run), so the only run at the best's u is the best, excluded either way",
+    **{f"calibration.loop.x_{fn}__mutmut_{n}": "how many runs or candidates go at once (thread pool size, "
+       "calibrate's jobs default): each run's result depends on its arguments only" for fn, n in (
+           ("calibrate", 1), ("calibrate", 107), ("calibrate", 112), ("_stage", 35), ("_stage", 40),
+           ("_stage", 63))},
+    **{f"calibration.loop.x_calibrate__mutmut_{n}": "the run counter's end (10**6 made 60, 11**6, 10**7): a "
+       "candidate has its scan (<= 4), max_runs and FREE_STEPS (5) runs, far below 60" for n in (22, 23, 24)},
+    **{f"calibration.loop.x_calibrate__mutmut_{n}": "one end of the scan's clip dropped: every probe and scan "
+       "value lies within its switch's bounds (tests/test_catalogue.py)" for n in (100, 101)},
+    "calibration.loop.x_calibrate__mutmut_122": "os.path.join('loop',) for ('loop', 'derived'): a rerun's series "
+        "is <experiment folder>/<run>/series.csv, and no experiment folder starts with 'loop', so both prefixes "
+        "tell the added candidates from the reruns alike",
+    "calibration.loop.x_calibrate__mutmut_129": "len(runs) >= 1 for > 1: with the baseline alone the steps stop "
+                                                "at once (fewer than two runs), free or not",
+    "calibration.loop.x_calibrate__mutmut_169": "the three nearest runs for the two: only near[0] and near[1] "
+                                                "are read",
+    "calibration.loop.x__diagnose__mutmut_7": "read_columns' min_rows 2 dropped (1): close_loop reads the same "
+        "series through Model.curve (min_rows 2) before it diagnoses it, so a one-row series never gets here",
+    **{f"calibration.loop.x__stage__mutmut_{n}": "diagnosis.get('effects') without its [] default: "
+       "analysis.residual.diagnose always returns 'effects'" for n in (10, 12, 176, 178)},
+    **{f"calibration.loop.x_close_loop__mutmut_{n}": "the BIC scale (std of the measured curve, 1 if 0) changed: "
+       "it enters the BIC only through its RSS floor (1e-12 scale)^2 n, which no run written to 9 digits reaches"
+       for n in (30, 33)},
     **{f"calibration.resistance.calibrate.x_calibrate_friction__mutmut_{n}": "how many runs go at once (jobs 3 "
        "for 2, or loop.calibrate's own default): each run's result depends on its parameters only, not on the "
        "runs beside it" for n in (2, 22)},
