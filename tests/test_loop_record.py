@@ -17,23 +17,16 @@ from analysis import residual
 from analysis.io import AnalysisInputError
 from analysis.stress_strain import r_squared
 from calibration import loop
-from tests.test_loop_stages import StandIn, _total
+from tests.test_loop_stages import MEASURED_Y_MM, StandIn, _total, close_on
 
 HIDDEN_K = 3.0
-Y_MM = np.linspace(0.0, 6.0, 61)
+Y_MM = MEASURED_Y_MM
 
 
 @pytest.fixture
 def ran(tmp_path, monkeypatch):
-    measured = tmp_path / "measured.csv"
-    pd.DataFrame({"displacement_mm": Y_MM, "resistance_kN": _total(Y_MM, k=HIDDEN_K)}).to_csv(measured, index=False)
-    monkeypatch.setattr(loop, "Model", StandIn)
-    StandIn.calls = []
-    results = tmp_path / "results"
-    out = results / "loop"
-    record = loop.close_loop(loop.EXPERIMENTS["resistance"], str(results), "smoke", str(measured), max_runs=2,
-                             jobs=1, out_dir=str(out), max_stages=2)
-    return record, results, out, str(measured)
+    record, results = close_on(tmp_path, monkeypatch, _total(Y_MM, k=HIDDEN_K), max_runs=2, max_stages=2)
+    return record, results, results / "loop", str(tmp_path / "measured.csv")
 
 
 def _errors(measured, simulated):
@@ -172,14 +165,7 @@ class RailFails(StandIn):
 
 
 def _close(tmp_path, monkeypatch, model, q, **kw):
-    tmp_path.mkdir(parents=True, exist_ok=True)
-    measured = tmp_path / "measured.csv"
-    pd.DataFrame({"displacement_mm": Y_MM, "resistance_kN": q}).to_csv(measured, index=False)
-    monkeypatch.setattr(loop, "Model", model)
-    StandIn.calls = []
-    results = tmp_path / "results"
-    return loop.close_loop(loop.EXPERIMENTS["resistance"], str(results), "smoke", str(measured), max_runs=1,
-                           jobs=1, out_dir=str(results / "loop"), **kw), results
+    return close_on(tmp_path, monkeypatch, q, model=model, **kw)
 
 
 def test_every_run_is_made_at_the_resolution_and_settings_asked(tmp_path, monkeypatch):

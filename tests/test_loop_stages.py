@@ -62,17 +62,27 @@ class StandIn(loop.Model):
         return os.path.join(folder, "series.csv")
 
 
-def _loop(tmp_path, monkeypatch, stages, noise_kN=0.0, max_runs=3, **hidden):
-    y = np.linspace(0.0, 6.0, 61)
-    q = _total(y, **hidden) + np.random.default_rng(5).normal(0.0, noise_kN, y.size) if noise_kN else _total(y, **hidden)
+MEASURED_Y_MM = np.linspace(0.0, 6.0, 61)  # the "measured" curve's displacements
+
+
+def close_on(tmp_path, monkeypatch, q, model=StandIn, max_runs=1, **kw):
+    """The resistance loop on the stand-in ``model`` against the "measured" curve ``q`` (kN on MEASURED_Y_MM).
+
+    Returns the loop's record and its results folder."""
     tmp_path.mkdir(parents=True, exist_ok=True)
     measured = tmp_path / "measured.csv"
-    pd.DataFrame({"displacement_mm": y, "resistance_kN": q}).to_csv(measured, index=False)
-    monkeypatch.setattr(loop, "Model", StandIn)
+    pd.DataFrame({"displacement_mm": MEASURED_Y_MM, "resistance_kN": q}).to_csv(measured, index=False)
+    monkeypatch.setattr(loop, "Model", model)
     StandIn.calls = []
     results = tmp_path / "results"
-    return loop.close_loop(loop.EXPERIMENTS["resistance"], str(results), "smoke", str(measured), max_runs=max_runs, jobs=1,
-                           out_dir=str(results / "loop"), max_stages=stages)
+    return loop.close_loop(loop.EXPERIMENTS["resistance"], str(results), "smoke", str(measured), max_runs=max_runs,
+                           jobs=1, out_dir=str(results / "loop"), **kw), results
+
+
+def _loop(tmp_path, monkeypatch, stages, noise_kN=0.0, max_runs=3, **hidden):
+    y = MEASURED_Y_MM
+    q = _total(y, **hidden) + np.random.default_rng(5).normal(0.0, noise_kN, y.size) if noise_kN else _total(y, **hidden)
+    return close_on(tmp_path, monkeypatch, q, max_runs=max_runs, max_stages=stages)[0]
 
 
 def test_two_hidden_mechanisms_are_found_one_stage_after_the_other(tmp_path, monkeypatch):
