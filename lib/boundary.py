@@ -189,8 +189,9 @@ def tie_outer_row(walls, layer_of, bed_cal, thickness_m, damping, alpha=(ALPHA_N
     from yade import O
     from yade.wrapper import LinearDragEngine, NewtonIntegrator
 
-    record, drag_ids, drag_nus = {"damping": damping, "alpha": list(alpha), "walls": {},
-                                  "moduli_Pa": {layer: bed_cal[f"{layer}_modulus_Pa"] for layer in sorted(set(layer_of.values()))}}, [], []
+    moduli = {layer: bed_cal[f"{layer}_modulus_Pa"] for layer in sorted(set(layer_of.values()))}
+    record = {"damping": damping, "alpha": list(alpha), "walls": {}, "moduli_Pa": moduli}
+    drag_ids, drag_nus = [], []
     row_of_material = {}  # wall material id: [sum of springs, contacts, sum of radii]
     for name, (wall, along, covered, distance) in walls.items():
         touching = []

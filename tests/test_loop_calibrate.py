@@ -10,6 +10,7 @@ import os
 import numpy as np
 import pytest
 
+from analysis import residual
 from calibration import loop
 from lib import shoulder
 
@@ -20,8 +21,8 @@ G = 1.0 + np.sqrt(X)  # the response per unit of the switch's parameter
 class Linear:
     """Duck-typed loop.Model: run() writes the value to a file, curve() reads it back as v * G."""
 
-    def __init__(self, tmp_path, hidden, fail=lambda v: False, covered=len(X)):
-        self.xm, self.ym, self.results = X, hidden * G, str(tmp_path)
+    def __init__(self, tmp_path, hidden, fail=lambda v: False, covered=len(X), noise=0.0):
+        self.xm, self.ym, self.results = X, hidden * G + noise, str(tmp_path)  # noise on the "measured" curve only
         self.fail, self.covered, self.calls = fail, covered, []
 
     def run(self, run_name, argument, tolerate_failure=False):
@@ -149,21 +150,11 @@ def test_an_inverse_switch_scans_its_grid_in_order_and_steps_in_the_inverse(tmp_
     assert model.calls[-1][2] == pytest.approx(1.0 / (best_u + step), rel=1e-9)
 
 
-class Noisy(Linear):
-    """Linear, with a fixed noise on the measured curve (the runs stay noise-free)."""
-
-    def __init__(self, tmp_path, hidden, noise):
-        super().__init__(tmp_path, hidden)
-        self.ym = hidden * G + noise
-
-
 @pytest.mark.parametrize("name, hidden", [("rail_panel_load_kN", 2.5), ("bond_viscosity", 2500.0)])
 def test_the_uncertainty_is_the_gauss_newton_sd_written_out(tmp_path, name, hidden):
-    from analysis import residual
-
     switch = loop.SWITCHES[name]
     noise = np.random.default_rng(3).normal(0.0, 0.02 * hidden, X.size)
-    model = Noisy(tmp_path, hidden, noise)
+    model = Linear(tmp_path, hidden, noise=noise)
     result = _calibrate(model, name=name, max_runs=2)
     u = result["uncertainty"]
     best = result["best"]
@@ -187,7 +178,7 @@ def test_the_uncertainty_is_the_gauss_newton_sd_written_out(tmp_path, name, hidd
     assert u["pinned"] is True, "2 % noise on 100 points pins either parameter"
 
 
-def test_the_uncertainty_needs_three_shared_points(tmp_path):
+def test_the_uncertainty_needs_three_shared_points():
     switch = loop.SWITCHES["rail_panel_load_kN"]
     m = np.linspace(1.0, 2.0, 10)
     best = {"u": 1.0, "value": 1.0, "curve": m + 0.01 * np.sin(np.arange(10))}

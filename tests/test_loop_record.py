@@ -119,7 +119,6 @@ def test_the_first_stage_is_the_baselines_diagnosis_and_its_candidates(ran):
         names = [os.path.basename(os.path.dirname(r["series"])) if r["series"].endswith("/series.csv")
                  else os.path.splitext(os.path.basename(r["series"]))[0] for r in c["runs"][1:]]
         assert names == [f"loop-{c['switch']}-{i}" for i in range(1, len(names) + 1)]
-    for c in record["candidates"]:
         assert "best" not in c, "curves stay out of the record"
         assert c["bounds"] == list(loop.SWITCHES[c["switch"]].bounds)
         assert c["mechanism"] == loop.SWITCHES[c["switch"]].mechanism
@@ -164,19 +163,16 @@ class RailFails(StandIn):
         return super().run(run_name, *extra, tolerate_failure=tolerate_failure)
 
 
-def _close(tmp_path, monkeypatch, model, q, **kw):
-    return close_on(tmp_path, monkeypatch, q, model=model, **kw)
-
-
 def test_every_run_is_made_at_the_resolution_and_settings_asked(tmp_path, monkeypatch):
     Recording.seen = []
-    _close(tmp_path, monkeypatch, Recording, _total(Y_MM, uplift_kN_mm=100.0), settings=("seed=4",), max_stages=1)
+    close_on(tmp_path, monkeypatch, _total(Y_MM, uplift_kN_mm=100.0), model=Recording, settings=("seed=4",),
+             max_stages=1)
     assert len(Recording.seen) > 2
     assert all(resolution == "smoke" and settings[0] == "seed=4" for resolution, settings in Recording.seen)
 
 
 def test_a_candidate_whose_runs_all_fail_is_listed_last_with_no_figures(tmp_path, monkeypatch):
-    record, _ = _close(tmp_path, monkeypatch, RailFails, _total(Y_MM, k=HIDDEN_K), max_stages=1)
+    record, _ = close_on(tmp_path, monkeypatch, _total(Y_MM, k=HIDDEN_K), model=RailFails, max_stages=1)
     last = record["candidates"][-1]
     assert last["switch"] == "rail_panel_load_kN" and len(record["candidates"]) == 3
     assert (last["value"], last["rmse_after"], last["r2_after"], last["n_points_after"], last["bic"]) == \
@@ -188,7 +184,7 @@ def test_a_candidate_whose_runs_all_fail_is_listed_last_with_no_figures(tmp_path
 def test_no_candidate_is_chosen_when_none_beats_the_margin(tmp_path, monkeypatch):
     # the baseline itself under noise: every candidate fits a little of the noise, none by the BIC margin
     noise = np.random.default_rng(11).normal(0.0, 0.05, Y_MM.size)
-    record, results = _close(tmp_path, monkeypatch, StandIn, _total(Y_MM) + noise, max_stages=2)
+    record, results = close_on(tmp_path, monkeypatch, _total(Y_MM) + noise, max_stages=2)
     assert record["mechanism"] == "none" and record["switch"] is None and record["switches"] == []
     assert record["parameters"] == {} and record["at_bound"] is None
     assert record["stopped_because"] == "no candidate of stage 1 beat its base by the BIC margin"
@@ -283,7 +279,7 @@ class FigureArgs:
 def test_the_figure_shows_the_chosen_mechanism(tmp_path, monkeypatch):
     figure = FigureArgs()
     monkeypatch.setattr(loop, "loop_figure", figure)
-    record, results = _close(tmp_path, monkeypatch, StandIn, _total(Y_MM, k=HIDDEN_K), max_stages=1)
+    record, results = close_on(tmp_path, monkeypatch, _total(Y_MM, k=HIDDEN_K), max_stages=1)
     (call,) = figure.calls
     assert call["path"] == str(results / "loop" / "resistance.png") and call["title"] == "closed loop: resistance"
     assert call["labels"] == ("displacement_mm", "resistance_kN")
@@ -298,7 +294,7 @@ def test_the_figure_shows_the_best_tried_when_none_is_chosen(tmp_path, monkeypat
     figure = FigureArgs()
     monkeypatch.setattr(loop, "loop_figure", figure)
     noise = np.random.default_rng(11).normal(0.0, 0.05, Y_MM.size)
-    record, _ = _close(tmp_path, monkeypatch, StandIn, _total(Y_MM) + noise, max_stages=1)
+    record, _ = close_on(tmp_path, monkeypatch, _total(Y_MM) + noise, max_stages=1)
     (call,) = figure.calls
     best = min(record["candidates"], key=lambda c: c["bic"])
     assert call["after_label"] == f"best tried, not chosen: {best['switch']}={best['value']:.4g}"
@@ -320,7 +316,7 @@ def test_the_figure_says_when_no_mechanism_could_be_run(tmp_path, monkeypatch):
     monkeypatch.setattr(loop, "loop_figure", figure)
     monkeypatch.setitem(loop.SWITCHES, "shoulder_pressure_coefficient", dataclasses.replace(
         loop.SWITCHES["shoulder_pressure_coefficient"], added=None))  # rerun too, so that it fails as well
-    record, _ = _close(tmp_path, monkeypatch, AllFail, _total(Y_MM, k=HIDDEN_K), max_stages=1)
+    record, _ = close_on(tmp_path, monkeypatch, _total(Y_MM, k=HIDDEN_K), model=AllFail, max_stages=1)
     assert all(c["bic"] is None for c in record["candidates"]) and record["mechanism"] == "none"
     (call,) = figure.calls
     assert call["after_label"] == "no mechanism could be run" and call["residual_label"] == "residual after"
@@ -337,7 +333,7 @@ def test_a_measured_curve_in_the_repository_is_named_relative_to_it(tmp_path, mo
 
 
 def test_a_later_stages_runs_are_tagged_with_their_stage(tmp_path, monkeypatch):
-    record, _ = _close(tmp_path, monkeypatch, StandIn, _total(Y_MM, uplift_kN_mm=100.0, k=4.0), max_stages=2,
+    record, _ = close_on(tmp_path, monkeypatch, _total(Y_MM, uplift_kN_mm=100.0, k=4.0), max_stages=2,
                        tag="T-")
     first, second = record["stages"]
     for stage, prefix in ((first, "loop-T-"), (second, "loop-T-s2-")):
@@ -372,18 +368,18 @@ def test_the_model_reads_curves_of_two_rows_or_more_and_cuts_them_to_their_range
 
 
 def test_the_stop_reasons_are_said_in_full(tmp_path, monkeypatch):
-    record, _ = _close(tmp_path / "a", monkeypatch, StandIn, _total(Y_MM, k=HIDDEN_K), max_stages=2)
+    record, _ = close_on(tmp_path / "a", monkeypatch, _total(Y_MM, k=HIDDEN_K), max_stages=2)
     assert record["stopped_because"] == "the residual left is at the measured curve's precision"
     noise = np.random.default_rng(5).normal(0.0, 0.02, Y_MM.size)
-    record, _ = _close(tmp_path / "b", monkeypatch, StandIn, _total(Y_MM, rail_kN=2.0) + noise, max_stages=3)
+    record, _ = close_on(tmp_path / "b", monkeypatch, _total(Y_MM, rail_kN=2.0) + noise, max_stages=3)
     assert record["stopped_because"] == "the residual left is noise (no effect, explained)"
-    record, _ = _close(tmp_path / "c", monkeypatch, StandIn, _total(Y_MM, uplift_kN_mm=100.0, k=4.0), max_stages=1)
+    record, _ = close_on(tmp_path / "c", monkeypatch, _total(Y_MM, uplift_kN_mm=100.0, k=4.0), max_stages=1)
     assert record["stopped_because"] == "--stages 1 reached"
 
 
 def test_a_later_stage_runs_with_the_chosen_switch_on(tmp_path, monkeypatch):
     Recording.seen = []
-    record, _ = _close(tmp_path, monkeypatch, Recording, _total(Y_MM, uplift_kN_mm=100.0, k=4.0), max_stages=2)
+    record, _ = close_on(tmp_path, monkeypatch, _total(Y_MM, uplift_kN_mm=100.0, k=4.0), model=Recording, max_stages=2)
     first = record["stages"][0]["chosen"]
     on = loop.SWITCHES[first["switch"]].argument(first["value"])
     later = [settings for _, settings in Recording.seen if settings]
@@ -393,7 +389,7 @@ def test_a_later_stage_runs_with_the_chosen_switch_on(tmp_path, monkeypatch):
 def test_the_figure_names_every_chosen_mechanism(tmp_path, monkeypatch):
     figure = FigureArgs()
     monkeypatch.setattr(loop, "loop_figure", figure)
-    record, _ = _close(tmp_path, monkeypatch, StandIn, _total(Y_MM, uplift_kN_mm=100.0, k=4.0), max_stages=2)
+    record, _ = close_on(tmp_path, monkeypatch, _total(Y_MM, uplift_kN_mm=100.0, k=4.0), max_stages=2)
     assert len(record["switches"]) == 2
     (call,) = figure.calls
     assert call["after_label"] == " + ".join(f"{name}={record['parameters'][name]:.4g}" for name in record["switches"])
