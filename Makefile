@@ -28,7 +28,7 @@ help:
 	@echo "make study               whole study at default resolution: results/ and figures"
 	@echo "make study ENGINE=slurm  the same on a SLURM cluster (docs/cluster.md)"
 	@echo "make test                the test suite (smoke resolution)"
-	@echo "make specimen            uniaxial compression of the asphalt specimen (default resolution)"
+	@echo "make specimen            uniaxial compression of the asphalt specimen (default resolution; BOND_LAW=cpm: Cpm damage bonds)"
 	@echo "make resistance          longitudinal ballast resistance of a sleeper, pushed at the paper's 1 mm/s (default resolution; 45-60 min)"
 	@echo "make resistance-rate     a faster push (RATE_FAST, 0.02 m/s) against the 1 mm/s one: same curve within 2 %?"
 	@echo "make resistance-rate-seeds  the same over three packings: the rate effect with its 95 % interval (~1 h 10 min on 2 cores)"
@@ -42,7 +42,7 @@ help:
 	@echo "make bed                 build, settle and draw the 16 cm bed (Figure 9)"
 	@echo "make beds                the study's 8/16/24 cm beds (shipped, or settled side by side and cached), each drawn and checked"
 	@echo "make bed-check           the bed's own check (sleepers level and seated, crib, ballast at rest) on the shipped beds"
-	@echo "make calibrate-specimen  recalibrate the specimen bond parameters against the lab curve"
+	@echo "make calibrate-specimen  recalibrate the specimen bond parameters against the lab curve (BOND_LAW=cohfrict|cpm, as make specimen)"
 	@echo "make calibrate-resistance  recalibrate the ballast contact friction against the in-situ resistance curve"
 	@echo "make calibrate-bayes     GrainLearning calibration of EXPERIMENT (specimen|resistance|track) at RESOLUTION (default): results/calibration/<experiment>/ (GL_SAMPLES, GL_ITERATIONS; makes .venv-gl)"
 	@echo "make residual-survey     how often analysis residual answers right on synthetic records (SURVEY_DRAWS per cell, default 200; results/residual_survey.json)"
@@ -129,9 +129,14 @@ study.%:
 # spread alone keeps one run's R^2 from the laboratory curve: results/specimen/scatter.json.
 SPECIMEN_KEYS := peak_stress_MPa strain_at_peak r2_pre_peak r2_post_peak post_peak_exponent_m secant_modulus_at_half_peak_MPa \
 	n_fine n_coarse wall_time_s steps inertial_number_at_peak particle_steps_per_s
+# BOND_LAW=cpm runs them with Cpm's damage bonds and their own calibration (lib/specimen.py).
+BOND_LAW ?= cohfrict
+SPECIMEN_CALIBRATION_cohfrict := calibration/specimen/parameters.json
+SPECIMEN_CALIBRATION_cpm := calibration/specimen/parameters_cpm.json
 specimen: deps
 	$(PY) -m lib.batch.sweep yade_scripts/specimen.table yade_scripts/specimen.py --experiment specimen \
-	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'"
+	    --results $(RESULTS) --jobs $(JOBS) --engine $(ENGINE) resolution="'default'" \
+	    bond_law="'$(BOND_LAW)'" calibration="'$(SPECIMEN_CALIBRATION_$(BOND_LAW))'"
 	$(PY) -m analysis aggregate $(RESULTS)/specimen --runs $(call layout,runs specimen) --keys $(SPECIMEN_KEYS) \
 	    --out $(RESULTS)/specimen/summary.json
 	$(PY) -m analysis specimen-scatter $(foreach r,$(call layout,runs specimen),$(RESULTS)/specimen/$(r)/series.csv) \
@@ -308,7 +313,7 @@ study-beds: deps
 	@ls -l $(SETTLED_BEDS)
 
 calibrate-specimen: deps
-	$(PY) -m calibration.specimen.calibrate
+	$(PY) -m calibration.specimen.calibrate --bond-law $(BOND_LAW)
 
 # The ballast's contact friction against the in-situ resistance curve (default resolution, ~15 min).
 calibrate-resistance: deps shipped-beds

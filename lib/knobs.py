@@ -29,6 +29,11 @@ the observations' ``_param.txt``.
 """
 SPECIMEN_MODULI = ("mortar_young_Pa", "aggregate_young_Pa", "platen_young_Pa")
 SPECIMEN_STRENGTHS = ("mortar_bond_normal_Pa", "mortar_bond_shear_Pa", "film_bond_normal_Pa", "film_bond_shear_Pa")
+# The Cpm bond law (yade_scripts/specimen.py bond_law='cpm'): its tensile strength is E x the onset
+# strain, so the moduli carry it; the cohesion is its only strength in Pa. Its ductility is the
+# fracture strain over the onset strain.
+SPECIMEN_STRENGTHS_CPM = ("shear_cohesion_Pa",)
+SPECIMEN_DUCTILITY = {"cohfrict": "bond_ductility", "cpm": "relative_ductility"}
 SPECIMEN_DEFAULTS = {"stiffness_strength_factor": 1.0, "bond_ductility": 0.0}
 KNOBS = {
     "specimen": tuple(SPECIMEN_DEFAULTS),
@@ -37,7 +42,7 @@ KNOBS = {
 }
 
 
-def apply_specimen(calibration, stiffness_strength_factor, bond_ductility):
+def apply_specimen(calibration, stiffness_strength_factor, bond_ductility, bond_law="cohfrict"):
     """The specimen's calibration values with its knobs applied (a new dict; the input is left alone).
 
     Parameters
@@ -47,13 +52,16 @@ def apply_specimen(calibration, stiffness_strength_factor, bond_ductility):
     stiffness_strength_factor : float
         Common factor on ``SPECIMEN_MODULI`` and ``SPECIMEN_STRENGTHS`` (dimensionless, > 0).
     bond_ductility : float
-        Replaces ``bond_ductility`` when > 0 (ratio); 0 keeps the file's.
+        Replaces the law's ductility (``SPECIMEN_DUCTILITY``) when > 0 (ratio); 0 keeps the file's.
+    bond_law : {"cohfrict", "cpm"}
+        The bonds' law, which names the strengths and the ductility.
     """
     out = dict(calibration)
-    for name in SPECIMEN_MODULI + SPECIMEN_STRENGTHS:
+    strengths = SPECIMEN_STRENGTHS_CPM if bond_law == "cpm" else SPECIMEN_STRENGTHS
+    for name in SPECIMEN_MODULI + strengths:
         out[name] = calibration[name] * stiffness_strength_factor
     if bond_ductility > 0:
-        out["bond_ductility"] = bond_ductility
+        out[SPECIMEN_DUCTILITY[bond_law]] = bond_ductility
     return out
 
 

@@ -8,6 +8,11 @@ represented by single spheres of one nominal size, as the paper does (its
 "0.5 mm" balls). All centres lie in z = 0 and every body's z translation and x,
 y rotations are blocked.
 
+Bonds: CohFrict (lib/bonds.py; the study's default) or YADE's Cpm damage law (``bond_law`` 'cpm':
+:func:`cpm_materials`, :func:`cpm_interaction_loop`, :func:`form_cpm_bonds`). Cpm's bonds soften
+after their onset strain (exponentially, over ``relative_ductility`` x that strain, in tension and, by
+``shear_damage_contribution``, in shear) instead of holding and then breaking outright.
+
 Out-of-plane thickness: stresses are platen forces divided by the specimen
 width times ``thickness_m``, declared as one fine-sphere diameter (the model is
 a single sheet of spheres). With that choice the calibrated contact modulus and
@@ -19,6 +24,9 @@ import numpy as np
 from yade import O
 from yade.wrapper import Bo1_Box_Aabb, Bo1_Sphere_Aabb, ForceResetter, GlobalStiffnessTimeStepper
 from yade.wrapper import InsertionSortCollider, NewtonIntegrator
+from yade.wrapper import (CpmMat, FrictMat, Ig2_Box_Sphere_ScGeom, Ig2_Sphere_Sphere_ScGeom, InteractionLoop,
+                          Ip2_CpmMat_CpmMat_CpmPhys, Ip2_FrictMat_CpmMat_FrictPhys, Law2_ScGeom_CpmPhys_Cpm,
+                          Law2_ScGeom_FrictPhys_CundallStrack, MatchMaker)
 from yade import utils
 
 from lib import bonds, gradation, packing, shapes
@@ -41,6 +49,16 @@ RESOLUTIONS = {
     # need ~7 times its area), so 912 is read as the number of disks making up
     # the coarse clumps: ~30 clumps of 30 disks.
     "paper": {"fine_radius_m": 0.42e-3, "coarse_disks": 30, "density_scaling": 16.0},
+}
+
+# The calibration values each bond law reads (yade_scripts/specimen.py refuses a file without them).
+_COMMON_KEYS = ("mortar_young_Pa", "aggregate_young_Pa", "platen_young_Pa", "stiffness_ratio_ks_kn", "friction_angle_rad",
+                "platen_friction_angle_rad", "mortar_density_kg_m3", "aggregate_density_kg_m3")
+CALIBRATION_KEYS = {
+    "cohfrict": _COMMON_KEYS + ("alpha_kr", "mortar_bond_normal_Pa", "mortar_bond_shear_Pa", "film_bond_normal_Pa",
+                                "film_bond_shear_Pa", "bond_ductility"),
+    "cpm": _COMMON_KEYS + ("shear_cohesion_Pa", "crack_onset_strain", "relative_ductility",
+                           "shear_damage_contribution", "film_strength_ratio"),
 }
 
 
@@ -71,7 +89,8 @@ def build(p, cal, rng):
     coarse, which, missed = packing.place_clumps(lower, upper, sizes, templates, rng)
     fine = packing.lattice_fill(lower, upper, r_fine, rng, obstacles=coarse)
 
-    mortar, aggregate, platen_mat = bonds.asphalt_materials(cal)
+    cpm = p["bond_law"] == "cpm"
+    mortar, aggregate, platen_mat = cpm_materials(cal) if cpm else bonds.asphalt_materials(cal)
     fine_ids = O.bodies.append([utils.sphere((x, y, 0), r, material=mortar) for x, y, r in fine])
     for i in fine_ids:
         O.bodies[i].state.blockedDOFs = "zXY"
@@ -94,7 +113,7 @@ def build(p, cal, rng):
     top = O.bodies.append(utils.box((half, y_high + r_fine, 0), (WIDTH_M, r_fine, 5 * thickness),
                                     fixed=True, material=platen_mat))
 
-    loop, law = bonds.interaction_loop()
+    loop, law = cpm_interaction_loop() if cpm else bonds.interaction_loop()
     O.engines = [
         ForceResetter(),
         InsertionSortCollider([Bo1_Sphere_Aabb(label="bo_sphere"), Bo1_Box_Aabb()], label="collider"),
@@ -103,7 +122,8 @@ def build(p, cal, rng):
                                    defaultDt=0.5 * utils.PWaveTimeStep(), label="timestepper"),
         NewtonIntegrator(damping=p["local_damping"], gravity=(0, 0, 0), label="newton"),
     ]
-    bonds.set_bond_viscosity(law, p["bond_viscosity"])
+    if not cpm:
+        bonds.set_bond_viscosity(law, p["bond_viscosity"])
 
     def bond_type(id1, id2):
         k1, k2 = member_kind.get(id1), member_kind.get(id2)
@@ -115,13 +135,10 @@ def build(p, cal, rng):
             return "mortar-coarse"
         return "mortar-mortar"
 
-    strengths = {
-        "mortar-mortar": (cal["mortar_bond_normal_Pa"], cal["mortar_bond_shear_Pa"], True),
-        "mortar-coarse": (cal["mortar_bond_normal_Pa"], cal["mortar_bond_shear_Pa"], True),
-        "coarse-coarse": (cal["film_bond_normal_Pa"], cal["film_bond_shear_Pa"], False),
-    }
-    bond_counts = bonds.form_bonds(p["bond_range"], bond_type, strengths, cal["bond_ductility"], cal["alpha_kr"],
-                                   strength_cv=cal.get("bond_strength_cv", 0.0), rng=rng)
+    if cpm:
+        bond_counts = form_cpm_bonds(p["bond_range"], bond_type, cal["film_strength_ratio"])
+    else:
+        bond_counts = _form_cohfrict_bonds(p, cal, bond_type, rng)
     solid = float(np.pi * np.sum(fine[:, 2] ** 2) + packing.solid_area(coarse))
     return {
         "fine_ids": list(fine_ids), "clump_ids": clump_ids, "top": top, "bottom": bottom,
@@ -131,6 +148,120 @@ def build(p, cal, rng):
         "solid_area_fraction": solid / (WIDTH_M * HEIGHT_M), "bonds": bond_counts,
         "mean_fine_diameter_m": thickness, "height_m": y_high - y_low,
     }
+
+
+def _form_cohfrict_bonds(p, cal, bond_type, rng):
+    """The CohFrict bonds of the calibration (lib/bonds.py); returns the count per bond type."""
+    strengths = {
+        "mortar-mortar": (cal["mortar_bond_normal_Pa"], cal["mortar_bond_shear_Pa"], True),
+        "mortar-coarse": (cal["mortar_bond_normal_Pa"], cal["mortar_bond_shear_Pa"], True),
+        "coarse-coarse": (cal["film_bond_normal_Pa"], cal["film_bond_shear_Pa"], False),
+    }
+    return bonds.form_bonds(p["bond_range"], bond_type, strengths, cal["bond_ductility"], cal["alpha_kr"],
+                            strength_cv=cal.get("bond_strength_cv", 0.0), rng=rng)
+
+
+def cpm_materials(cal):
+    """Append the mortar and aggregate ``CpmMat`` and the platens' ``FrictMat``; return their ids.
+
+    Spheres made with a ``CpmMat`` get the ``CpmState`` the Cpm law writes to when a bond breaks
+    (docs/yade-pitfalls.md). Cpm's tensile strength is ``E * crack_onset_strain``; its damage grows
+    with the equivalent strain (normal opening, plus ``shear_damage_contribution`` x the shear strain)
+    and softens the bond exponentially (``damLaw`` 1) over ``relative_ductility`` x the onset strain.
+    """
+    common = dict(poisson=cal["stiffness_ratio_ks_kn"], frictionAngle=cal["friction_angle_rad"],
+                  sigmaT=cal["shear_cohesion_Pa"], epsCrackOnset=cal["crack_onset_strain"],
+                  relDuctility=cal["relative_ductility"], equivStrainShearContrib=cal["shear_damage_contribution"],
+                  damLaw=1)
+    mortar = O.materials.append(CpmMat(young=cal["mortar_young_Pa"], density=cal["mortar_density_kg_m3"],
+                                       label="mortar", **common))
+    aggregate = O.materials.append(CpmMat(young=cal["aggregate_young_Pa"], density=cal["aggregate_density_kg_m3"],
+                                          label="aggregate", **common))
+    platen = O.materials.append(FrictMat(young=cal["platen_young_Pa"], poisson=cal["stiffness_ratio_ks_kn"],
+                                         density=7800, frictionAngle=cal["platen_friction_angle_rad"], label="platen"))
+    return mortar, aggregate, platen
+
+
+def cpm_interaction_loop():
+    """The InteractionLoop of the Cpm specimen; returns (loop, law).
+
+    Two materials in one bond take the harmonic mean of their moduli, not Cpm's default arithmetic
+    mean (:func:`form_cpm_bonds` then sets each bond's stiffness). No contact is cohesive until
+    :func:`form_cpm_bonds` says so. The platens touch the spheres through frictional contacts.
+    """
+    law = Law2_ScGeom_CpmPhys_Cpm(label="bond_law")
+    loop = InteractionLoop(
+        [Ig2_Sphere_Sphere_ScGeom(label="ig_ss"), Ig2_Box_Sphere_ScGeom(label="ig_bs")],
+        [Ip2_CpmMat_CpmMat_CpmPhys(cohesiveThresholdIter=0, E=MatchMaker(algo="harmAvg"), label="ip_bond"),
+         Ip2_FrictMat_CpmMat_FrictPhys()],
+        [law, Law2_ScGeom_FrictPhys_CundallStrack()],
+    )
+    return loop, law
+
+
+def form_cpm_bonds(detection_factor, bond_type, film_strength_ratio):
+    """Make the initial neighbours' Cpm contacts cohesive; return the count per bond type.
+
+    As lib/bonds.form_bonds does for CohFrict: the pairs closer than ``detection_factor`` x (R1 + R2),
+    with the gap capped at (detection_factor - 1) x 2 min(R1, R2), bond on the geometry as it is (Cpm
+    stores the initial gap, so a bond starts stress-free). Each bond's stiffness is that of its two
+    halves in series, each of its own material (see the reference length below). Contacts made later
+    are frictional only, with Cpm's own centre-to-centre stiffness.
+    Coarse-coarse bonds (the mortar film between stones) get ``film_strength_ratio`` x the onset
+    strain, fracture strain and cohesion.
+    """
+    collider_functor = next(e for e in O.engines if isinstance(e, InsertionSortCollider)).boundDispatcher.functors[0]
+    loop = next(e for e in O.engines if isinstance(e, InteractionLoop))
+    geom_functor, ip_functor = loop.geomDispatcher.functors[0], loop.physDispatcher.functors[0]
+    integrators = [e for e in O.engines if isinstance(e, (NewtonIntegrator, GlobalStiffnessTimeStepper))]
+    for engine in integrators:
+        engine.dead = True
+    collider_functor.aabbEnlargeFactor = detection_factor
+    geom_functor.interactionDetectionFactor = detection_factor
+    ip_functor.cohesiveThresholdIter = O.iter + 2  # contacts made in the two bonding steps only
+    O.step()  # the collider finds the pairs
+    O.step()  # geometry and bonds are created (the law sets each bond's reference length)
+    geom_functor.interactionDetectionFactor = 1.0
+    collider_functor.aabbEnlargeFactor = 1.0
+    counts = {}
+    for inter in list(O.interactions):
+        phys = inter.phys
+        if not getattr(phys, "isCohesive", False):
+            continue
+        kind = bond_type(inter.id1, inter.id2)
+        gap = -inter.geom.penetrationDepth
+        if kind is None or gap > (detection_factor - 1.0) * 2.0 * min(inter.geom.refR1, inter.geom.refR2):
+            O.interactions.erase(inter.id1, inter.id2)
+            continue
+        # Cpm's bond is a bar from centre to centre (k = E A / L), so a mortar sphere's bond to a stone's
+        # member of radius R would be as soft as mortar over r + R. Each half deforms with its own
+        # material instead (k = A / (r1/E1 + r2/E2), CohFrict's springs in series): the reference length
+        # becomes E (r1/E1 + r2/E2) (r1 + r2 when both are alike); the strains follow from it.
+        r1, r2 = inter.geom.refR1, inter.geom.refR2
+        young1, young2 = O.bodies[inter.id1].mat.young, O.bodies[inter.id2].mat.young
+        phys.refLength = phys.E * (r1 / young1 + r2 / young2)
+        phys.kn = phys.crossSection * phys.E / phys.refLength
+        phys.ks = phys.crossSection * phys.G / phys.refLength
+        if kind == "coarse-coarse":
+            phys.epsCrackOnset *= film_strength_ratio
+            phys.epsFracture *= film_strength_ratio
+            phys.undamagedCohesion *= film_strength_ratio
+        counts[kind] = counts.get(kind, 0) + 1
+    # as in lib/bonds.form_bonds: flush the bonding steps' unsynchronised forces, then let the
+    # timestepper find dt from the bonds' stiffness
+    O.forces.f(0, sync=True)
+    loop.dead = True
+    for engine in integrators:
+        engine.dead = False
+    O.step()
+    loop.dead = False
+    bonds.settle_timestep()
+    return counts
+
+
+def intact_cpm_bonds():
+    """Number of cohesive Cpm contacts not fully damaged (Cpm deletes a bond once it opens past its threshold)."""
+    return sum(1 for inter in O.interactions if getattr(inter.phys, "isCohesive", False) and inter.phys.omega < 0.99)
 
 
 def scale_density(model, factor):

@@ -39,3 +39,34 @@ def test_the_laboratory_curve_names_its_stages_at_the_peak():
     assert pre["strain"].max() == pytest.approx(peak) and (post["strain"] > peak).all()
     assert pre["stress_MPa"].max() == pytest.approx(lc.PEAK_STRESS_MPA, rel=1e-9)
     assert isinstance(curve, pd.DataFrame) and len(post) == 40
+
+
+def test_the_specimen_calibration_runs_each_bond_law_with_its_own_file(monkeypatch, tmp_path):
+    # calibrate.run_batch's table: every row names the law and the law's calibration file, so the overrides
+    # (the whole file's values) are refused by no script
+    import json as js
+
+    from calibration.specimen import calibrate
+    tables = []
+
+    def fake_run(table, script, experiment, results, **kwargs):
+        tables.append(open(table).read())
+        return []
+
+    monkeypatch.setattr(calibrate.sweep, "run", fake_run)
+    monkeypatch.setattr(calibrate.io, "read_json", lambda path: {"peak_stress_MPa": 5.0})
+    for law, file in (("cpm", "parameters_cpm.json"), ("cohfrict", "parameters.json")):
+        summaries = calibrate.run_batch({"x": 1.0}, [3, 4], "smoke", str(tmp_path), "t", bond_law=law)
+        assert summaries == [{"peak_stress_MPa": 5.0}] * 2
+        header, *rows = tables[-1].splitlines()
+        assert header.split() == ["description", "seed", "resolution", "bond_law", "calibration", "calibration_overrides"]
+        assert [row.split() for row in rows] == [
+            [f"t-s{seed}", str(seed), "'smoke'", repr(law), repr(f"calibration/specimen/{file}"), js.dumps({"x": 1.0}).replace(" ", "")]
+            for seed in (3, 4)]
+
+
+def test_the_specimen_calibration_refuses_a_cohfrict_ductility_for_cpm(capsys):
+    from calibration.specimen import calibrate
+    with pytest.raises(SystemExit) as stop:
+        calibrate.main(["--bond-law", "cpm", "--ductility", "0.2"])
+    assert stop.value.code == 2 and "--ductility" in capsys.readouterr().err

@@ -22,6 +22,20 @@ SPECIMEN = gl.CONTRACTS["specimen"]
 GL_PYTHON = os.path.join(ROOT, ".venv-gl", "bin", "python")
 
 
+def test_the_cpm_knobs_scale_its_moduli_and_cohesion_and_set_its_relative_ductility():
+    cal = json.load(open(os.path.join(ROOT, "calibration", "specimen", "parameters_cpm.json")))
+    cal = {k: v for k, v in cal.items() if not k.startswith("_")}
+    out = knobs.apply_specimen(cal, 1.25, 0.0, "cpm")
+    scaled = knobs.SPECIMEN_MODULI + knobs.SPECIMEN_STRENGTHS_CPM
+    for name in scaled:
+        assert out[name] == pytest.approx(1.25 * cal[name], rel=1e-12)
+    # Cpm's tensile strength is E x the onset strain: the moduli carry it, the strain stays
+    assert {k: out[k] for k in set(cal) - set(scaled)} == {k: cal[k] for k in set(cal) - set(scaled)}
+    assert out["crack_onset_strain"] == cal["crack_onset_strain"]
+    ductile = knobs.apply_specimen(cal, 1.0, 7.0, "cpm")
+    assert ductile["relative_ductility"] == 7.0 and "bond_ductility" not in ductile
+
+
 def read_gl(path):
     """A GrainLearning text file as GrainLearning reads it: a '# ' header, space-separated numbers."""
     with open(path) as stream:

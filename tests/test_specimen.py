@@ -18,10 +18,14 @@ def smoke(results, *extra):
     return run_yade(SCRIPT, "resolution=smoke", f"results_dir={results}", *extra)
 
 
-@pytest.fixture(scope="module")
-def smoke_run(tmp_path_factory):
+# the two bond laws (lib/specimen.py), each with its own calibration file
+LAWS = {"cohfrict": (), "cpm": ("bond_law=cpm", "calibration=calibration/specimen/parameters_cpm.json")}
+
+
+@pytest.fixture(scope="module", params=sorted(LAWS))
+def smoke_run(request, tmp_path_factory):
     results = tmp_path_factory.mktemp("results")
-    out = smoke(results, "run_name=a", "seed=7")
+    out = smoke(results, "run_name=a", "seed=7", *LAWS[request.param])
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
     folder = results / "specimen" / "a"
     return results, folder, out
@@ -63,9 +67,10 @@ def test_summary_agrees_with_series_and_files_are_complete(smoke_run):
     assert summary["steps"] == series["iteration"].iloc[-1]
     assert summary["bonds_broken_at_end"] == series["broken_bonds"].iloc[-1]
     assert summary["inertial_number_at_peak"] < 1e-3
-    # Table 1's post-peak exponent of this run's own curve, refitted here
+    # Table 1's post-peak exponent of this run's own curve, refitted here; series.csv holds 9 significant
+    # digits (analysis/io.write_csv), which moves the least-squares m by ~1e-7 of itself
     refit = stress_strain.fit_two_stage(series["strain"], series["stress_MPa"])
-    assert summary["post_peak_exponent_m"] == pytest.approx(refit["m"], rel=1e-9) and summary["post_peak_exponent_m"] > 0
+    assert summary["post_peak_exponent_m"] == pytest.approx(refit["m"], rel=1e-6) and summary["post_peak_exponent_m"] > 0
     # top and bottom platens carry the same load in a quasi-static test
     s = series[series["stress_MPa"] > 0.3 * series["stress_MPa"].max()]
     assert np.median(np.abs(s["stress_top_MPa"] - s["stress_bottom_MPa"]) / s["stress_MPa"]) < 0.1
@@ -105,7 +110,8 @@ def test_the_stress_is_the_platens_contact_force_over_width_times_thickness(smok
 
 def test_same_seed_gives_the_same_summary(smoke_run, tmp_path):
     _, folder, _ = smoke_run
-    out = smoke(tmp_path, "run_name=b", "seed=7")
+    law = json.loads((folder / "params.json").read_text())["parameters"]["bond_law"]
+    out = smoke(tmp_path, "run_name=b", "seed=7", *LAWS[law])
     assert out.returncode == 0, out.stderr[-2000:]
     a = json.loads((folder / "summary.json").read_text())
     b = json.loads((tmp_path / "specimen" / "b" / "summary.json").read_text())
@@ -119,6 +125,10 @@ def test_same_seed_gives_the_same_summary(smoke_run, tmp_path):
     (["gradation_passing_pct=(6, 9.5, 12.5, 17.5, 24.5, 34, 48, 70, 84, 95, 120)"], "gradation_passing_pct"),
     (["resolution=huge"], "resolution"),
     (["stiffness=3"], "stiffness"),
+    (["bond_law=glue"], "bond_law"),
+    # the CohFrict file has none of Cpm's values: the first it lacks is named
+    (["bond_law=cpm"], "shear_cohesion_Pa"),
+    (["bond_law=cpm", "calibration=calibration/specimen/parameters_cpm.json", "bond_viscosity=100"], "bond_viscosity"),
 ])
 def test_bad_parameters_stop_before_any_simulation(tmp_path, args, name):
     out = smoke(tmp_path, "run_name=bad", *args)
@@ -152,3 +162,37 @@ def test_a_step_past_its_limit_is_stopped_during_the_run(tmp_path):
     assert out.returncode == 3, out.stdout[-1000:] + out.stderr[-1000:]
     assert "x the critical step" in out.stderr and "stable below 1 x" in out.stderr, out.stderr[-1000:]
     assert not (tmp_path / "specimen" / "fast").exists()
+
+
+def test_cpm_bonds_are_stress_free_springs_in_series_within_the_gap_cap():
+    # lib/specimen.form_cpm_bonds on four pairs (tests/tools/cpm_bonds.py), each figure recomputed from the
+    # bodies' radii and moduli
+    out = run_yade("tests/tools/cpm_bonds.py", timeout=120)
+    assert out.returncode == 0, out.stdout[-1500:] + out.stderr[-1500:]
+    result = json.loads(next(line for line in out.stdout.splitlines() if line.startswith("RESULT "))[7:])
+    pairs = result["pairs"]
+    # the cap on a bond's gap, 0.2 x 2 x the smaller radius = 0.4 mm: 0.38 mm bonds, 0.42 mm does not
+    assert pairs["mortar-stone"]["bonded"] and not pairs["mortar-stone-far"]["bonded"]
+    assert result["counts"] == {"mortar-coarse": 1, "coarse-coarse": 1, "mortar-mortar": 1}
+    assert result["intact"] == 3
+    for name in ("mortar-stone", "stone-stone", "mortar-mortar"):
+        pair = pairs[name]
+        (r1, r2), (e1, e2) = pair["radii_m"], pair["young_Pa"]
+        area = np.pi * min(r1, r2) ** 2
+        assert pair["cross_section_m2"] == pytest.approx(area, rel=1e-12), name
+        # the harmonic mean of the moduli, and each half of the bond of its own material, in series
+        assert pair["E"] == pytest.approx(2 * e1 * e2 / (e1 + e2), rel=1e-12), name
+        assert pair["kn"] == pytest.approx(area / (r1 / e1 + r2 / e2), rel=1e-12), name
+        assert pair["ks"] / pair["kn"] == pytest.approx(pair["G"] / pair["E"], rel=1e-12), name
+        assert pair["normal_force_N"] == 0.0, f"{name}: a bond across its gap starts stress-free"
+    # a mortar sphere's bond to a stone is stiffer than Cpm's centre-to-centre bar of mortar-and-stone
+    stone = pairs["mortar-stone"]
+    assert stone["kn"] > 2 * stone["E"] * stone["cross_section_m2"] / (sum(stone["radii_m"]) + 0.38e-3)
+    # the film between two stones: the onset and fracture strains and the cohesion x the film ratio
+    film, mortar = pairs["stone-stone"], pairs["mortar-mortar"]
+    ratio = json.loads(open(os.path.join(ROOT, "calibration/specimen/parameters_cpm.json")).read())["film_strength_ratio"]
+    assert 0 < ratio < 1
+    assert film["eps_crack_onset"] == pytest.approx(ratio * result["material_eps_crack_onset"], rel=1e-12)
+    assert film["cohesion_Pa"] == pytest.approx(ratio * result["material_cohesion_Pa"], rel=1e-12)
+    assert film["eps_fracture"] / film["eps_crack_onset"] == pytest.approx(mortar["eps_fracture"] / mortar["eps_crack_onset"])
+    assert mortar["eps_crack_onset"] == pytest.approx(result["material_eps_crack_onset"], rel=1e-12)

@@ -21,6 +21,11 @@ unscaled, 5.67 at 4, 5.47 at 16 (5.49 evenly sampled), 5.89 at 64; each seed
 moves by 1-9 % at any factor (another path of the same chaotic failure), so 16
 is within the seeds' noise while 64 raises three of the four peaks by ~0.5 MPa.
 
+Bond law (``bond_law``): ``cohfrict`` (the default: CohFrict bonds that yield, hold and break at a
+plastic opening, calibration/specimen/parameters.json) or ``cpm`` (YADE's Cpm damage law: each bond
+softens exponentially after its onset strain, also under shear, calibration/specimen/parameters_cpm.json;
+give that file as ``calibration``). lib/specimen.py says how each is built.
+
 Run:   yade -n -x yade_scripts/specimen.py [name=value ...]
 Batch: yade-batch -j 2 --job-threads 1 TABLE yade_scripts/specimen.py
 Writes results/specimen/<run>/{series.csv, params.json, summary.json, specimen.png}.
@@ -49,6 +54,7 @@ readParamsFromTable(
     gradation_sieves_mm=(0.075, 0.15, 0.3, 0.6, 1.18, 2.36, 4.75, 9.5, 13.2, 16.0, 19.0),
     gradation_passing_pct=(6.0, 9.5, 12.5, 17.5, 24.5, 34.0, 48.0, 70.0, 84.0, 95.0, 100.0),  # JTG F40 AC-16 mid-line
     bond_range=1.2,  # initial neighbours closer than this x (R1+R2) are bonded
+    bond_law="cohfrict",  # cohfrict (CohFrict bonds: yield, hold, break) | cpm (Cpm damage: exponential softening); see lib/specimen.py
     bond_viscosity=0.0,  # N*s/m; > 0 switches on the Maxwell shear element (loading-rate dependence); 0 = baseline
     dt_safety=0.7,  # timestep / critical timestep (GlobalStiffnessTimeStepper)
     check_stable_dt=True,  # refuse a timestep at or above its stable limit (False: only for the blow-up guards' tests)
@@ -83,6 +89,7 @@ from lib.gradation import check_gradation
 
 def validate(p):
     lp.choice(p, "resolution", tuple(spec.RESOLUTIONS))
+    lp.choice(p, "bond_law", tuple(spec.CALIBRATION_KEYS))
     lp.integer(p, "seed", minimum=0)
     lp.integer(p, "n_shapes", minimum=1)
     lp.integer(p, "bench_bare_steps", minimum=0)
@@ -99,7 +106,11 @@ def validate(p):
     lp.require(p["local_damping"] < 1.0, "local_damping", f"must be < 1, got {p['local_damping']}")
     check_gradation(p["gradation_sieves_mm"], p["gradation_passing_pct"], name="gradation_passing_pct")
     cal = lp.load_calibration(p["calibration"], "calibration", results.repo_root(), p["calibration_overrides"])
-    return knobs.apply_specimen(cal, p["stiffness_strength_factor"], p["bond_ductility"])
+    missing = [key for key in spec.CALIBRATION_KEYS[p["bond_law"]] if key not in cal]
+    lp.require(not missing, "calibration", f"{p['calibration']} lacks {', '.join(missing)} of bond_law {p['bond_law']!r}")
+    lp.require(p["bond_law"] != "cpm" or p["bond_viscosity"] == 0, "bond_viscosity",
+               "the Maxwell shear element is CohFrict's: must be 0 with bond_law 'cpm'")
+    return knobs.apply_specimen(cal, p["stiffness_strength_factor"], p["bond_ductility"], p["bond_law"])
 
 
 try:
@@ -161,7 +172,7 @@ def sample():
     bearing = min(f_top, f_bottom) / area / 1e6 > p["bearing_stress_MPa"]
     if stress > peak["stress"] and bearing and min(f_top, f_bottom) > 0.5 * max(f_top, f_bottom):
         peak.update(stress=stress, strain=strain)
-    intact = intact_bonds()
+    intact = spec.intact_cpm_bonds() if p["bond_law"] == "cpm" else intact_bonds()
     return {"time_s": O.time, "iteration": O.iter, "strain": strain, "stress_MPa": stress,
             "stress_top_MPa": f_top / area / 1e6, "stress_bottom_MPa": f_bottom / area / 1e6,
             # the platens' reactions summed over their contacts (compressive positive): the tests check
@@ -216,7 +227,7 @@ mean_stress = 0.5 * fit["peak_stress_MPa"] * 1e6  # plane mean stress at the pea
 inertial_number = p["strain_rate"] * model["mean_fine_diameter_m"] * math.sqrt(
     density_scaling * mortar_density / mean_stress)
 summary = {
-    "experiment": "specimen", "run": run_name, "resolution": p["resolution"], "seed": p["seed"],
+    "experiment": "specimen", "run": run_name, "resolution": p["resolution"], "seed": p["seed"], "bond_law": p["bond_law"],
     "peak_stress_MPa": fit["peak_stress_MPa"], "strain_at_peak": fit["strain_at_peak"],
     "r2_pre_peak": versus_lab["r2_pre_peak"], "r2_post_peak": versus_lab["r2_post_peak"],
     "rmse_pre_peak_MPa": versus_lab["rmse_pre_peak_MPa"], "rmse_post_peak_MPa": versus_lab["rmse_post_peak_MPa"],

@@ -16,6 +16,12 @@ targets are the secant modulus at half the peak (88.2 MPa) and the peak stress
     d <- d * (sigma_lab / (sigma_sim * E_lab / E_sim))**(1/beta)
          (beta = dlog sigma / dlog d at fixed k, a secant estimate from the history; 0.3 at first)
 
+With the Cpm bond law (``--bond-law cpm``, lib/specimen.py) the same two steps hold with the
+onset strain e0 in place of d: Cpm's tensile strength is E * e0, so k scales the curve as before
+(moduli and cohesion), and the peak grows with e0 (beta = 1 at first). Its ductility and shear
+damage shape the post-peak branch and are not fitted here (calibration/specimen/README.md says how
+they were chosen).
+
 Each step runs the specimen at the study's resolution for every seed given, as
 parallel single-thread jobs of one yade-batch table, and uses their mean. The
 result is written to parameters.json with a record of how it was obtained.
@@ -36,7 +42,12 @@ from lib.batch import sweep
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 
-PARAMETERS = os.path.join(HERE, "parameters.json")
+PARAMETERS = {"cohfrict": os.path.join(HERE, "parameters.json"), "cpm": os.path.join(HERE, "parameters_cpm.json")}
+# per bond law: the calibration value that sets the peak at a fixed modulus, a first guess of
+# beta = dlog(peak) / dlog(value), and the range the secant estimate of beta is held in. Cpm's peak
+# is E x the onset strain to first order, so its beta stays near 1: a four-seed mean scatters by ~5 %,
+# and a secant across a small step can otherwise come out near 0 and throw the next step far off.
+PEAK_KNOB = {"cohfrict": ("bond_ductility", 0.3, (0.1, 2.0)), "cpm": ("crack_onset_strain", 1.0, (0.5, 2.0))}
 
 
 def lab_targets():
@@ -48,7 +59,7 @@ def lab_targets():
                                                                                        curve["stress_MPa"])}
 
 
-def run_batch(cal, seeds, resolution, results, tag, engine="local"):
+def run_batch(cal, seeds, resolution, results, tag, engine="local", bond_law="cohfrict"):
     """Run one specimen per seed with calibration values ``cal`` through the sweep runner; return their summaries.
 
     The same runner as every make target (lib/batch/sweep.py): ``engine`` is ``local``
@@ -57,9 +68,10 @@ def run_batch(cal, seeds, resolution, results, tag, engine="local"):
     with tempfile.TemporaryDirectory() as work:
         table = os.path.join(work, "calibrate.table")
         with open(table, "w") as stream:
-            stream.write("description seed resolution calibration_overrides\n")
+            stream.write("description seed resolution bond_law calibration calibration_overrides\n")
             for seed in seeds:
-                stream.write(f"{tag}-s{seed} {seed} {resolution!r} {json.dumps(cal).replace(' ', '')}\n")
+                stream.write(f"{tag}-s{seed} {seed} {resolution!r} {bond_law!r} {os.path.relpath(PARAMETERS[bond_law], ROOT)!r} "
+                             f"{json.dumps(cal).replace(' ', '')}\n")
         failed = sweep.run(table, "yade_scripts/specimen.py", "specimen", results, jobs=min(2, len(seeds)),
                            engine=engine, rows="all")
         if failed:
@@ -80,13 +92,20 @@ def main(argv=None):
     parser.add_argument("--iterations", type=int, default=4)
     parser.add_argument("--tolerance", type=float, default=0.03,
                         help="relative, on the peak and on the modulus (the issue asks the peak within 3 %%)")
-    parser.add_argument("--ductility", type=float, help="bond ductility to start from (default: the file's)")
+    parser.add_argument("--bond-law", default="cohfrict", choices=tuple(PEAK_KNOB),
+                        help="the bonds' law (yade_scripts/specimen.py bond_law); names the default --start and --output")
+    parser.add_argument("--ductility", type=float, help="bond ductility to start from (default: the file's; cohfrict only)")
     parser.add_argument("--results", default=os.path.join(ROOT, "results", "calibration"))
     parser.add_argument("--engine", default=os.environ.get("ENGINE", "local"), choices=("local", "slurm"),
                         help="where the runs go: yade-batch here, or a SLURM job array (docs/cluster.md)")
-    parser.add_argument("--start", default=PARAMETERS, help="parameter file to start from")
-    parser.add_argument("--output", default=PARAMETERS, help="where to write the calibrated parameters")
+    parser.add_argument("--start", help="parameter file to start from (default: the bond law's, PARAMETERS)")
+    parser.add_argument("--output", help="where to write the calibrated parameters (default: the bond law's)")
     args = parser.parse_args(argv)
+    if args.ductility is not None and args.bond_law != "cohfrict":
+        parser.error("--ductility is the CohFrict bonds' plastic opening: only with --bond-law cohfrict")
+    args.start = args.start or PARAMETERS[args.bond_law]
+    args.output = args.output or PARAMETERS[args.bond_law]
+    knob, beta_first, (beta_min, beta_max) = PEAK_KNOB[args.bond_law]
 
     start = {k: v for k, v in io.read_json(args.start).items() if not k.startswith("_")}
     cal = dict(start)
@@ -95,35 +114,35 @@ def main(argv=None):
     target = lab_targets()
     history = []
     for it in range(args.iterations):
-        summaries = run_batch(cal, args.seeds, args.resolution, os.path.abspath(args.results), f"it{it}", args.engine)
+        summaries = run_batch(cal, args.seeds, args.resolution, os.path.abspath(args.results), f"it{it}", args.engine,
+                              args.bond_law)
         sim = {key: statistics.mean(s[key] for s in summaries) for key in target}
-        history.append({"iteration": it, **sim, "bond_ductility": cal["bond_ductility"], "scale_k": k_total(start, cal),
-                        "seeds": args.seeds})
+        history.append({"iteration": it, **sim, knob: cal[knob], "scale_k": k_total(start, cal), "seeds": args.seeds})
         err = {key: sim[key] / target[key] - 1 for key in target}
         print(f"calibrate: iteration {it}: peak {sim['peak_stress_MPa']:.3f} MPa ({100 * err['peak_stress_MPa']:+.1f}%), "
               f"modulus {sim['secant_modulus_at_half_peak_MPa']:.1f} MPa ({100 * err['secant_modulus_at_half_peak_MPa']:+.1f}%), "
-              f"ductility {cal['bond_ductility']:.4g}", flush=True)
+              f"{knob} {cal[knob]:.4g}", flush=True)
         if all(abs(e) < args.tolerance for e in err.values()):
             break
         if it == args.iterations - 1:
             print(f"calibrate: not within tolerance after {args.iterations} iterations; "
                   "the last values run are written, see _calibrated.history")
             break
-        beta = 0.3
+        beta = beta_first
         if len(history) >= 2:
             a, b = history[-2], history[-1]
-            dlog_d = math.log(b["bond_ductility"] / a["bond_ductility"])
+            dlog_d = math.log(b[knob] / a[knob])
             if abs(dlog_d) > 1e-6:
                 # peak per unit k, so the common scaling between the two runs drops out
                 dlog_peak = math.log((b["peak_stress_MPa"] / b["scale_k"]) / (a["peak_stress_MPa"] / a["scale_k"]))
-                beta = min(2.0, max(0.1, dlog_peak / dlog_d))
+                beta = min(beta_max, max(beta_min, dlog_peak / dlog_d))
         k = target["secant_modulus_at_half_peak_MPa"] / sim["secant_modulus_at_half_peak_MPa"]
-        cal = knobs.apply_specimen(cal, k, 0.0)  # every modulus and strength x k, the ductility kept
-        cal["bond_ductility"] *= (target["peak_stress_MPa"] / (sim["peak_stress_MPa"] * k)) ** (1.0 / beta)
+        cal = knobs.apply_specimen(cal, k, 0.0, args.bond_law)  # every modulus and strength x k, the ductility kept
+        cal[knob] *= (target["peak_stress_MPa"] / (sim["peak_stress_MPa"] * k)) ** (1.0 / beta)
     record = {
         "_about": io.read_json(args.start).get("_about", ""),
         "_calibrated": {"date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "resolution": args.resolution,
-                        "targets": target, "history": history},
+                        "bond_law": args.bond_law, "targets": target, "history": history},
     }
     # full precision: the model is chaotic enough that rounding would change the runs reported in _calibrated
     record.update(cal)
