@@ -93,6 +93,22 @@ MUTATIONS = (
              'math.inf, bed_cal  # run_cal', "math.inf, asphalt_dynamic.run_calibration(bed_cal)  # run_cal",
              ("tests/test_track_switches.py::test_the_asphalt_at_its_dynamic_modulus_sets_the_step_and_the_bed_still_comes_back",),
              "the baseline's boundary at the dynamic modulus"),
+    Mutation("cpm-bond-series", "lib/specimen.py", "phys.refLength = phys.E * (r1 / young1 + r2 / young2)",
+             "phys.refLength = phys.refLength",
+             ("tests/test_specimen.py::test_cpm_bonds_are_stress_free_springs_in_series_within_the_gap_cap",),
+             "a Cpm bond to a stone as soft as mortar from centre to centre"),
+    Mutation("cpm-film-ratio", "lib/specimen.py", "phys.epsCrackOnset *= film_strength_ratio",
+             "phys.epsCrackOnset *= 1.0",
+             ("tests/test_specimen.py::test_cpm_bonds_are_stress_free_springs_in_series_within_the_gap_cap",),
+             "the stones' film bonds as strong in tension as the mortar's"),
+    Mutation("cpm-gap-cap", "lib/specimen.py",
+             "if kind is None or gap > (detection_factor - 1.0) * 2.0 * min(inter.geom.refR1, inter.geom.refR2):",
+             "if kind is None:",
+             ("tests/test_specimen.py::test_cpm_bonds_are_stress_free_springs_in_series_within_the_gap_cap",),
+             "a mortar sphere bonded across a stone-sized gap"),
+    Mutation("cpm-intact-count", "yade_scripts/specimen.py",
+             'intact = spec.intact_cpm_bonds() if p["bond_law"] == "cpm" else intact_bonds()', "intact = intact_bonds()",
+             ("tests/test_specimen.py::test_bonds_break_as_it_softens",), "the Cpm specimen's broken bonds not counted"),
 )
 
 
