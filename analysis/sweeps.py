@@ -30,6 +30,7 @@ def thickness_summary(summaries, series=None):
     ``series`` ({run: its series.csv as a DataFrame}, optional) adds to each thickness's sleeper its
     ``permanent_settlement_mm`` (after the rest that follows the load, where the run has one),
     ``dynamic_deflection_mm`` and ``end_velocity_m_s`` (:func:`analysis.track.sleeper_settlement`).
+    A run summary's ``ballast_column`` (:func:`analysis.track.column_settlement`) is carried over as it is.
 
     Returns
     -------
@@ -46,6 +47,8 @@ def thickness_summary(summaries, series=None):
         by[f"{s['asphalt_thickness_cm']:g}"] = {
             layer: {k: s["layers"][layer][k] for k in THICKNESS_KEYS} for layer in LAYERS}
         by[f"{s['asphalt_thickness_cm']:g}"]["run"] = s["run"]
+        if "ballast_column" in s:  # runs since 2026-12-24: where the loaded sleeper's settlement went
+            by[f"{s['asphalt_thickness_cm']:g}"]["ballast_column"] = s["ballast_column"]
         if series is not None:
             frame = series[run]
             by[f"{s['asphalt_thickness_cm']:g}"]["sleeper"].update(

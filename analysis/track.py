@@ -576,6 +576,65 @@ def sleeper_settlement(displacement_mm, load_kN, velocity_m_s=None, time_s=None,
     return out
 
 
+COLUMN_KEYS = ("x0_m", "x1_m", "bottom_m", "top_m", "porosity", "stones")
+
+
+def column_settlement(before, after):
+    """Split the shortening of the ballast column under a sleeper into compaction and flow (mm).
+
+    ``before`` and ``after`` are readings of the column (lib/ballast_column.measure): its bounds (m),
+    porosity n and the stones whose centres lie in it; ``after`` also holds ``followed``, the
+    positions then of the stones of ``before`` wherever they are. Per unit width of the column its solid is
+    (1 - n) h. Had no stone left it, the shortening would be compaction alone, h0 (1 - (1 - n0) / (1 - n1));
+    the rest of the shortening h0 - h1 is the solid that left sideways, (1 - n0) h0 / (1 - n1) - h1
+    (flow). The two add up to the shortening; either is negative where the column dilates or takes
+    stones in. The stones of the first reading say where the flow went: the share of them whose centres
+    are outside the column's span at the second reading (``stones_out_fraction``), and their mean
+    movement away from the column's middle (``outward_mm``) and down (``down_mm``).
+
+    Returns
+    -------
+    dict
+        ``height_before_mm``, ``height_after_mm``, ``shortening_mm``, ``compaction_mm``, ``flow_mm``,
+        ``porosity_before``, ``porosity_after``, ``stones_before``, ``stones_out_fraction``,
+        ``outward_mm``, ``down_mm``, ``bottom_down_mm`` (the asphalt's top) and ``top_down_mm`` (the
+        sleeper's base).
+    """
+    for name, reading in (("before", before), ("after", after)):
+        missing = [k for k in COLUMN_KEYS if k not in reading]
+        if missing:
+            raise AnalysisInputError(f"the column reading {name} lacks {', '.join(missing)}")
+        if not reading["top_m"] > reading["bottom_m"]:
+            raise AnalysisInputError(f"the column reading {name} has its top at or below its bottom")
+        if not 0 <= reading["porosity"] < 1:
+            raise AnalysisInputError(f"the column reading {name} has a porosity of {reading['porosity']} (need 0 <= n < 1)")
+    if not before["stones"]:
+        raise AnalysisInputError("no stone in the column before: nothing to follow")
+    h0, h1 = before["top_m"] - before["bottom_m"], after["top_m"] - after["bottom_m"]
+    n0, n1 = before["porosity"], after["porosity"]
+    compaction = h0 * (1 - (1 - n0) / (1 - n1))
+    middle = 0.5 * (before["x0_m"] + before["x1_m"])
+    out_of_span, outward, down = 0, [], []
+    positions = after.get("followed", {})
+    positions = {str(k): v for k, v in positions.items()}
+    for cid, (x, y) in before["stones"].items():
+        cid = str(cid)
+        if cid not in positions:
+            raise AnalysisInputError(f"stone {cid} of the column before has no position in the reading after "
+                                     "(its 'followed')")
+        x1, y1 = positions[cid]
+        out_of_span += not (after["x0_m"] <= x1 <= after["x1_m"])
+        outward.append(np.sign(x - middle) * (x1 - x))
+        down.append(y - y1)
+    return {"height_before_mm": 1e3 * h0, "height_after_mm": 1e3 * h1, "shortening_mm": 1e3 * (h0 - h1),
+            "compaction_mm": 1e3 * compaction, "flow_mm": 1e3 * (h0 - h1 - compaction),
+            "porosity_before": n0, "porosity_after": n1, "stones_before": len(before["stones"]),
+            "stones_out_fraction": out_of_span / len(before["stones"]),
+            "outward_mm": 1e3 * float(np.mean(outward)), "down_mm": 1e3 * float(np.mean(down)),
+            "bottom_down_mm": 1e3 * (before["bottom_m"] - after["bottom_m"]),
+            "top_down_mm": 1e3 * (before["top_m"] - after["top_m"])}
+
+
 def uniform_resample(time_s, values):
     """Linear interpolation (scipy) onto an even grid at the median sample step (s) over the same span."""
     t = np.asarray(time_s, float)

@@ -27,7 +27,7 @@ def _owner(body):
     return body.clumpId if body.isClumpMember else body.id
 
 
-def _member_disks(cid):
+def member_disks(cid):
     body = O.bodies[cid]
     members = body.shape.members if body.isClump else [cid]
     return np.array([(O.bodies[m].state.pos[0], O.bodies[m].state.pos[1], O.bodies[m].shape.radius)
@@ -57,7 +57,7 @@ def _base_contacts(info, contacts=None, halves=False):
     contacts = _sleeper_contacts(info) if contacts is None else contacts
     counts = {}
     for sid, (points, normals, partners) in contacts.items():
-        disks = _member_disks(sid)
+        disks = member_disks(sid)
         args = (disks[:, :2], float(disks[:, 2].max()), points, normals, partners)
         count = bed_check.base_contacts(*args)
         counts[sid] = (count, list(bed_check.base_contact_sides(*args))) if halves else count
@@ -112,7 +112,7 @@ def measure(info, bounds=None, cell_m=0.002, with_load=True):
             loaded_error = str(exc)
     sleepers = []
     for sid in sorted(sleeper_ids, key=lambda i: O.bodies[i].state.pos[0]):
-        disks = _member_disks(sid)
+        disks = member_disks(sid)
         sleepers.append({
             "id": sid, "x_m": float(O.bodies[sid].state.pos[0]),
             "tilt_deg": bed_check.base_tilt_deg(disks[:, :2]),
@@ -125,8 +125,8 @@ def measure(info, bounds=None, cell_m=0.002, with_load=True):
     zone_box = {"crib": (0.0, info["length_m"], lv["sleeper_bottom"], lv["ballast_top"]),
                 "under_sleeper": (0.0, info["length_m"], lv["asphalt_top"], lv["sleeper_bottom"])}
     centre_y = {cid: O.bodies[cid].state.pos[1] for cid in ballast_ids}
-    all_disks = np.concatenate([_member_disks(cid) for cid in ballast_ids])
-    sleeper_disks = [_member_disks(sid) for sid in sleeper_ids]
+    all_disks = np.concatenate([member_disks(cid) for cid in ballast_ids])
+    sleeper_disks = [member_disks(sid) for sid in sleeper_ids]
     zones = {}
     for name in bed_check.ZONES:
         x0, x1, y0, y1 = zone_box[name]

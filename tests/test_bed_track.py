@@ -184,6 +184,25 @@ def test_track_sleeper_comes_back_between_cycles(smoke_track):
     assert deflection > 0 and recovery > 0.25 * deflection, f"recovered {recovery:.2f} of {deflection:.2f} mm"
 
 
+def test_track_reads_the_loaded_sleepers_ballast_column_from_the_bodies(smoke_track):
+    folder = smoke_track["root"] / "track" / "t"
+    summary = json.loads((folder / "summary.json").read_text())
+    series = pd.read_csv(folder / "series.csv")
+    column = summary["ballast_column"]
+    # the column's top is the sleeper's base, read from its member disks: it went down as far as the sleeper's
+    # monitor says (its rotation is held, so the base moves with the body), to within a sample's motion
+    final = -series["sleeper_displacement_mm"].iloc[-1]
+    assert column["top_down_mm"] == pytest.approx(final, abs=1e-3 + 1e3 * abs(series["sleeper_velocity_m_s"].iloc[-1])
+                                                  * summary["sample_period_s"])
+    assert column["shortening_mm"] == pytest.approx(column["top_down_mm"] - column["bottom_down_mm"], abs=1e-9)
+    assert column["compaction_mm"] + column["flow_mm"] == pytest.approx(column["shortening_mm"], abs=1e-9)
+    # a packing of stones, not a void or a solid; the column is the ballast's depth under the sleeper's base
+    bed = json.loads((folder / "params.json").read_text())["derived"]["levels"]
+    assert 0.05 < column["porosity_before"] < 0.5 and 0.05 < column["porosity_after"] < 0.5
+    assert column["height_before_mm"] == pytest.approx(1e3 * (bed["sleeper_bottom"] - bed["asphalt_top"]), rel=0.1)
+    assert column["stones_before"] > 10 and 0 <= column["stones_out_fraction"] < 0.5
+
+
 def test_track_damps_its_contacts_not_its_bodies(smoke_track):
     """The paper's damping (Table 3): dashpots at 0.5 of critical on the contacts, no local damping."""
     folder = smoke_track["root"] / "track" / "t"

@@ -314,6 +314,10 @@ def test_thickness_summary_reduces_the_dynamic_stress_apart_from_the_stress_at_r
     assert out["attenuation_ratios"]["16"] == pytest.approx({"ballast->asphalt": 1 - 0.89 / 1.15,
                                                              "asphalt->subgrade": 1 - 0.65 / 0.89})
     assert list(out["by_thickness_cm"]) == ["8", "16", "24"]
+    assert all("ballast_column" not in row for row in out["by_thickness_cm"].values()), "older runs have none"
+    summaries["t16cm"]["ballast_column"] = {"compaction_mm": 1.5, "flow_mm": 4.0}
+    assert sweeps.thickness_summary(summaries)["by_thickness_cm"]["16"]["ballast_column"] == {"compaction_mm": 1.5,
+                                                                                               "flow_mm": 4.0}
 
 
 def test_summarize_speed_takes_the_spectrum_from_each_runs_series(tmp_path):
@@ -507,3 +511,75 @@ def test_sleeper_settlement_after_a_rest_reads_the_permanent_part_at_its_end():
     loaded_end[np.flatnonzero(t <= 0.2)[-1]] = -10.0  # the load not back to zero at the cycle's end
     with pytest.raises(AnalysisInputError, match="at the load's end"):
         tr.sleeper_settlement(d, loaded_end, None, t, 0.2)
+
+
+def _column(bottom, top, porosity, stones, followed=None, x0=0.0, x1=0.3):
+    reading = {"x0_m": x0, "x1_m": x1, "bottom_m": bottom, "top_m": top, "porosity": porosity, "stones": stones}
+    if followed is not None:
+        reading["followed"] = followed
+    return reading
+
+
+def test_a_column_that_only_compacts_has_no_flow():
+    # h0 0.30 m at n 0.20; the same solid at n 0.15 stands (0.8 / 0.85) x 0.30 m high
+    h1 = 0.30 * 0.8 / 0.85
+    stones = {1: [0.1, 0.1], 2: [0.2, 0.2]}
+    split = tr.column_settlement(_column(0.0, 0.30, 0.20, stones), _column(0.0, h1, 0.15, {}, followed=stones))
+    assert split["shortening_mm"] == pytest.approx(1e3 * (0.30 - h1))
+    assert split["compaction_mm"] == pytest.approx(split["shortening_mm"], rel=1e-12)
+    assert split["flow_mm"] == pytest.approx(0.0, abs=1e-9)
+    assert split["stones_out_fraction"] == 0 and split["outward_mm"] == 0 and split["down_mm"] == 0
+
+
+def test_a_column_that_loses_stones_at_its_porosity_is_all_flow():
+    # 5 mm shorter at the same porosity: the solid of 5 mm of column has left it
+    split = tr.column_settlement(_column(0.01, 0.31, 0.2, {1: [0.1, 0.1]}),
+                                 _column(0.008, 0.303, 0.2, {}, followed={1: [0.1, 0.1]}))
+    assert split["shortening_mm"] == pytest.approx(5.0)
+    assert split["flow_mm"] == pytest.approx(5.0, rel=1e-12) and split["compaction_mm"] == pytest.approx(0.0, abs=1e-9)
+    assert split["bottom_down_mm"] == pytest.approx(2.0) and split["top_down_mm"] == pytest.approx(7.0)
+    assert split["height_before_mm"] == pytest.approx(300.0) and split["height_after_mm"] == pytest.approx(295.0)
+
+
+def test_compaction_and_flow_add_up_and_a_dilating_column_has_negative_compaction():
+    split = tr.column_settlement(_column(0.0, 0.30, 0.18, {1: [0.1, 0.1]}),
+                                 _column(0.0, 0.295, 0.19, {}, followed={1: [0.1, 0.1]}))
+    assert split["compaction_mm"] < 0 < split["flow_mm"]
+    assert split["compaction_mm"] + split["flow_mm"] == pytest.approx(split["shortening_mm"], rel=1e-12)
+    # by the solid's balance: the solid lost over the column's solid fraction after
+    lost = 0.82 * 0.30 - 0.81 * 0.295
+    assert split["flow_mm"] == pytest.approx(1e3 * lost / 0.81, rel=1e-12)
+
+
+def test_the_stones_that_left_are_counted_and_their_movement_is_read_outward_and_down():
+    # the column spans 0-0.3 m (middle 0.15): the left stone moves 4 mm left and 1 mm down, the right one 2 mm
+    # right and out of the span, the middle-right one 1 mm left (inward) and 3 mm up
+    before = {1: [0.05, 0.1], 2: [0.299, 0.1], 3: [0.2, 0.2]}
+    followed = {"1": [0.046, 0.099], "2": [0.301, 0.1], "3": [0.199, 0.203]}
+    split = tr.column_settlement(_column(0.0, 0.3, 0.2, before), _column(0.0, 0.3, 0.2, {}, followed=followed))
+    assert split["stones_before"] == 3 and split["stones_out_fraction"] == pytest.approx(1 / 3)
+    assert split["outward_mm"] == pytest.approx((4 + 2 - 1) / 3)
+    assert split["down_mm"] == pytest.approx((1 + 0 - 3) / 3)
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda b, a: b.pop("porosity"), "lacks porosity"),
+    (lambda b, a: a.pop("top_m"), "after lacks top_m"),
+    (lambda b, a: b.update(top_m=b["bottom_m"]), "top at or below its bottom"),
+    (lambda b, a: a.update(porosity=1.0), "porosity of 1.0"),
+    (lambda b, a: b.update(porosity=-1e-9), "porosity of -1e-09"),
+    (lambda b, a: b.update(stones={}), "no stone"),
+    (lambda b, a: a.update(followed={}), "stone 1 of the column before has no position"),
+    (lambda b, a: a.pop("followed"), "stone 1 of the column before has no position"),
+])
+def test_a_malformed_column_reading_is_refused_by_name(change, message):
+    before, after = _column(0.0, 0.3, 0.2, {1: [0.1, 0.1]}), _column(0.0, 0.3, 0.2, {}, followed={1: [0.1, 0.1]})
+    change(before, after)
+    with pytest.raises(AnalysisInputError, match=message):
+        tr.column_settlement(before, after)
+
+
+def test_the_porosity_edges_zero_and_just_below_one_are_accepted():
+    for n in (0.0, 0.999):
+        split = tr.column_settlement(_column(0.0, 0.3, n, {1: [0.1, 0.1]}), _column(0.0, 0.3, n, {}, followed={1: [0.1, 0.1]}))
+        assert split["compaction_mm"] == pytest.approx(0.0, abs=1e-9)

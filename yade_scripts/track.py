@@ -137,7 +137,7 @@ import pandas as pd
 
 from analysis import track as track_analysis
 from analysis.figures import track_figure
-from lib import asphalt_dynamic, bed, bed_switches, boundary, contact_damping, monitors
+from lib import asphalt_dynamic, ballast_column, bed, bed_switches, boundary, contact_damping, monitors
 from lib import params as lp
 from lib import knobs, observations, planar_rotation, results, runner
 from lib.batch import slots
@@ -289,6 +289,8 @@ if p["boundary"] == "viscous_spring":
         sys.exit(3)
     boundary_record.update(settle_steps=O.iter - first, sleeper_sag_mm=1e3 * (y_before - O.bodies[sleeper_id].state.pos[1]))
 regions = monitors.track_regions(model, p["monitor_radius_m"])
+# the ballast column under the loaded sleeper before the load: compaction against flow (lib/ballast_column.py)
+column_before = ballast_column.measure(model, sleeper_id)
 sample_steps = max(1, int(p["sample_period_s"] / O.dt + 1e-9))  # never longer than asked: the spectrum's reach
 load_end = float(load_t[-1])
 duration = load_end + (p["eq2_rest_s"] if p["load"] == "eq2" else 0.0)  # applied_kN is 0 after the load
@@ -330,6 +332,12 @@ loop_time = time.time() - loop_start
 O.forces.setPermF(sleeper_id, (0, 0, 0))
 
 series = monitors.with_accelerations(pd.DataFrame(rows), monitors.LAYERS)
+try:
+    column = track_analysis.column_settlement(
+        column_before, ballast_column.measure(model, sleeper_id, follow=column_before["stones"]))
+except (ValueError, track_analysis.AnalysisInputError) as exc:
+    print(f"track: the ballast column under the sleeper cannot be read after the load: {exc}", file=sys.stderr)
+    sys.exit(3)
 summary = {
     "experiment": p["experiment"], "run": run_name, "resolution": p["resolution"], "seed": p["seed"],
     "asphalt_thickness_m": p["asphalt_thickness_m"], "asphalt_thickness_cm": round(100 * p["asphalt_thickness_m"], 3),
@@ -349,6 +357,7 @@ summary = {
     "n_sleepers": model["n_sleepers"], "thickness_m": model["thickness_m"], "settled_from_cache": model["from_cache"],
     "ballast_viscous_damping": viscous, "contact_damping": dashpots, "asphalt_modulus": asphalt_record, "local_damping": p["local_damping"],
     "boundary": boundary_record,
+    "ballast_column": column,  # the loaded sleeper's column: its shortening as compaction and flow (analysis/track.py)
     # run_dt_safety x the stepper's critical step x the dashpots' cut of it (lib/runner.critical_step_s)
     "dashpot_step_ratio": step_ratio, "asphalt_stable_dt_s": asphalt_dt if math.isfinite(asphalt_dt) else None,
     "dt_s": O.dt, "dt_over_critical": p["run_dt_safety"], "critical_dt_s": critical_dt,
