@@ -28,7 +28,7 @@ class StandIn:
         self.law, self.p0, self.m0, self.beta, self.noise = law, p0, m0, beta, list(noise)
         self.calls = []
 
-    def __call__(self, cal, seeds, resolution, results, tag, engine="local", bond_law="cohfrict"):
+    def __call__(self, cal, seeds, resolution, results, tag, engine, bond_law):
         self.calls.append({"cal": dict(cal), "seeds": list(seeds), "resolution": resolution, "tag": tag,
                            "bond_law": bond_law})
         knob = calibrate.PEAK_KNOB[self.law][0]
@@ -123,7 +123,8 @@ def test_not_within_tolerance_is_said_and_the_last_values_run_are_written(tmp_pa
     stand_in = StandIn("cpm", p0=4.0, m0=100.0, beta=1.0, noise=(0.0, 0.1))
     record = _run(tmp_path, monkeypatch, "cpm", stand_in, "--iterations", "2")
     printed = capsys.readouterr().out
-    assert "not within tolerance after 2 iterations" in printed
+    assert ("calibrate: not within tolerance after 2 iterations; the last values run are written, see "
+            "_calibrated.history") in printed
     assert record["crack_onset_strain"] == stand_in.calls[-1]["cal"]["crack_onset_strain"]
     assert len(record["_calibrated"]["history"]) == 2
 
@@ -148,3 +149,103 @@ def test_the_start_and_output_default_to_the_laws_file(tmp_path, monkeypatch, la
     other = next(name for name in files if name != law)
     assert "_calibrated" not in json.loads(files[other].read_text())
     assert math.isclose(stand_in.calls[0]["cal"]["mortar_young_Pa"], START[law]["mortar_young_Pa"])
+
+
+def test_the_defaults_four_seeds_four_iterations_the_default_resolution_and_the_engine_from_the_environment(
+        tmp_path, monkeypatch):
+    import os
+    import time
+
+    # a stand-in whose mean jumps by 10 % every run never settles: the default number of iterations all run
+    stand_in = StandIn("cpm", p0=4.0, m0=100.0, beta=1.0, noise=(0.0, 0.1, -0.1, 0.1, -0.1))
+    seen = []
+    monkeypatch.setattr(calibrate, "run_batch", lambda *args, **kwargs: (seen.append((args, kwargs)), stand_in(*args, **kwargs))[1])
+    monkeypatch.setenv("ENGINE", "slurm")
+    start = tmp_path / "start.json"
+    start.write_text(json.dumps(START["cpm"]))  # no _about
+    out = tmp_path / "out.json"
+    monkeypatch.chdir(tmp_path)  # the default results folder is the repository's, wherever the command runs
+    monkeypatch.setenv("TZ", "Asia/Tokyo")  # 9 h from UTC: the record's stamp must still be UTC
+    time.tzset()
+    try:
+        calibrate.main(["--bond-law", "cpm", "--start", str(start), "--output", str(out)])
+    finally:
+        monkeypatch.delenv("TZ")
+        time.tzset()
+    assert len(seen) == 4
+    args, kwargs = seen[0]
+    cal, seeds, resolution, results, tag, engine = args[:6]
+    assert seeds == [1, 2, 3, 4] and resolution == "default" and tag == "it0" and engine == "slurm"
+    assert results == os.path.join(calibrate.ROOT, "results", "calibration")
+    assert not any(k.startswith("_") for k in cal), "the file's records are not calibration values"
+    record = json.loads(out.read_text())
+    assert record["_about"] == ""
+    stamp = record["_calibrated"]
+    assert stamp["resolution"] == "default" and stamp["targets"] == TARGET
+    import calendar
+    assert abs(calendar.timegm(time.strptime(stamp["date_utc"], "%Y-%m-%dT%H:%M:%SZ")) - time.time()) < 120
+    assert all(h["seeds"] == [1, 2, 3, 4] for h in stamp["history"])
+
+
+def test_the_secant_beta_is_the_peak_per_unit_k_over_the_knob_from_the_last_two_runs(tmp_path, monkeypatch):
+    # modulus off target, so k moves between runs and must drop out of the secant; four runs, so the fourth
+    # step's secant is from the second and third runs, not the first
+    stand_in = StandIn("cohfrict", p0=4.0, m0=80.0, beta=0.6, noise=(0.0, 0.02, -0.03, 0.01))
+    _run(tmp_path, monkeypatch, "cohfrict", stand_in, "--iterations", "4", "--tolerance", "1e-6")
+    knob = "bond_ductility"
+    runs = [(c["cal"][knob], c["cal"]["mortar_young_Pa"] / START["cohfrict"]["mortar_young_Pa"]) for c in stand_in.calls]
+    peaks = [4.0 * k * (d / 0.2) ** 0.6 * (1 + n) for (d, k), n in zip(runs, (0.0, 0.02, -0.03, 0.01))]
+    (d2, k2), (d3, k3) = runs[1], runs[2]
+    beta = math.log((peaks[2] / k3) / (peaks[1] / k2)) / math.log(d3 / d2)
+    k_step = TARGET["secant_modulus_at_half_peak_MPa"] / (80.0 * k3)
+    expected = d3 * (TARGET["peak_stress_MPa"] / (peaks[2] * k_step)) ** (1 / min(2.0, max(0.1, beta)))
+    assert 0.1 < beta < 2.0
+    assert runs[3][0] == pytest.approx(expected, rel=1e-9)
+
+
+def test_each_iteration_prints_its_errors_and_the_end_prints_the_file(tmp_path, monkeypatch, capsys):
+    stand_in = StandIn("cpm", p0=TARGET["peak_stress_MPa"] * 1.2, m0=TARGET["secant_modulus_at_half_peak_MPa"] * 0.8,
+                       beta=1.0)
+    _run(tmp_path, monkeypatch, "cpm", stand_in, "--iterations", "2")
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == (f"calibrate: iteration 0: peak {TARGET['peak_stress_MPa'] * 1.2:.3f} MPa (+20.0%), modulus "
+                        f"{TARGET['secant_modulus_at_half_peak_MPa'] * 0.8:.1f} MPa (-20.0%), crack_onset_strain 0.04")
+    assert lines[-1] == f"calibrate: wrote {tmp_path / 'out.json'}"
+
+
+def test_without_a_law_it_calibrates_cohfrict_and_the_local_engine(tmp_path, monkeypatch):
+    files = {name: tmp_path / f"{name}.json" for name in calibrate.PARAMETERS}
+    for name, path in files.items():
+        path.write_text(json.dumps({"_about": name, **START[name]}))
+    monkeypatch.setattr(calibrate, "PARAMETERS", {name: str(path) for name, path in files.items()})
+    monkeypatch.delenv("ENGINE", raising=False)
+    stand_in = StandIn("cohfrict", p0=TARGET["peak_stress_MPa"], m0=TARGET["secant_modulus_at_half_peak_MPa"], beta=0.3)
+    engines = []
+    monkeypatch.setattr(calibrate, "run_batch", lambda *a, **k: (engines.append(a[5]), stand_in(*a, **k))[1])
+    calibrate.main(["--iterations", "1", "--results", str(tmp_path / "r")])
+    assert stand_in.calls[0]["bond_law"] == "cohfrict" and engines == ["local"]
+    assert "_about" not in stand_in.calls[0]["cal"], "the file's records are not calibration values"
+    assert json.loads(files["cohfrict"].read_text())["_calibrated"]["bond_law"] == "cohfrict"
+
+
+@pytest.mark.parametrize("argv, name", [(["--bond-law", "glue"], "argument --bond-law"), (["--engine", "cloud"], "argument --engine"),
+                                        (["--bond-law", "cpm", "--ductility", "0.2"], "--ductility is the CohFrict bonds' plastic opening")])
+def test_a_bad_option_is_refused_before_any_run(tmp_path, monkeypatch, capsys, argv, name):
+    stand_in = StandIn("cpm", p0=5.0, m0=88.0, beta=1.0)
+    monkeypatch.setattr(calibrate, "run_batch", stand_in)
+    with pytest.raises(SystemExit) as stop:
+        calibrate.main([*argv, "--output", str(tmp_path / "out.json")])
+    assert stop.value.code == 2 and f"error: {name}" in capsys.readouterr().err
+    assert stand_in.calls == [] and not (tmp_path / "out.json").exists()
+
+
+@pytest.mark.parametrize("engine", ["local", "slurm"])
+def test_either_engine_named_reaches_the_runs(tmp_path, monkeypatch, engine):
+    stand_in = StandIn("cpm", p0=TARGET["peak_stress_MPa"], m0=TARGET["secant_modulus_at_half_peak_MPa"], beta=1.0)
+    engines = []
+    monkeypatch.setattr(calibrate, "run_batch", lambda *a, **k: (engines.append(a[5]), stand_in(*a, **k))[1])
+    start = tmp_path / "start.json"
+    start.write_text(json.dumps(START["cpm"]))
+    calibrate.main(["--bond-law", "cpm", "--engine", engine, "--iterations", "1", "--start", str(start),
+                    "--output", str(tmp_path / "out.json"), "--results", str(tmp_path / "r"), "--seeds", "3", "5"])
+    assert engines == [engine] and stand_in.calls[0]["seeds"] == [3, 5]

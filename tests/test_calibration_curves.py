@@ -1,5 +1,7 @@
 """The rebuilt reference curves of calibration/ (no yade): the in-situ curve's grid and maximum for any Eq. 1
 curve, the laboratory curve's stages."""
+import os
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -43,30 +45,44 @@ def test_the_laboratory_curve_names_its_stages_at_the_peak():
 
 def test_the_specimen_calibration_runs_each_bond_law_with_its_own_file(monkeypatch, tmp_path):
     # calibrate.run_batch's table: every row names the law and the law's calibration file, so the overrides
-    # (the whole file's values) are refused by no script
+    # (the whole file's values) are refused by no script; the rows go to the sweep runner as every make target's,
+    # and each row's summary is read from where the layout puts it
     import json as js
 
+    from analysis import layout
     from calibration.specimen import calibrate
-    tables = []
+    calls = []
 
     def fake_run(table, script, experiment, results, **kwargs):
-        tables.append(open(table).read())
+        calls.append({"table": open(table).read(), "script": script, "experiment": experiment, "results": results,
+                      **kwargs})
+        for row in open(table).read().splitlines()[1:]:
+            name, seed = row.split()[:2]
+            path = layout.summary_path(results, "specimen", name)
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+            open(path, "w").write(js.dumps({"peak_stress_MPa": float(seed)}))
         return []
 
     monkeypatch.setattr(calibrate.sweep, "run", fake_run)
-    monkeypatch.setattr(calibrate.io, "read_json", lambda path: {"peak_stress_MPa": 5.0})
-    for law, file in (("cpm", "parameters_cpm.json"), ("cohfrict", "parameters.json")):
-        summaries = calibrate.run_batch({"x": 1.0}, [3, 4], "smoke", str(tmp_path), "t", bond_law=law)
-        assert summaries == [{"peak_stress_MPa": 5.0}] * 2
-        header, *rows = tables[-1].splitlines()
+    monkeypatch.chdir(tmp_path)  # the files are named from the repository's root, wherever the command runs
+    for law, file, seeds, jobs in (("cpm", "parameters_cpm.json", [3, 4, 5], 2), ("cohfrict", "parameters.json", [3], 1)):
+        summaries = calibrate.run_batch({"x": 1.0}, seeds, "smoke", str(tmp_path / "r"), "t", engine="slurm", bond_law=law)
+        assert summaries == [{"peak_stress_MPa": float(seed)} for seed in seeds]
+        call = calls[-1]
+        assert (call["script"], call["experiment"], call["results"]) == ("yade_scripts/specimen.py", "specimen",
+                                                                          str(tmp_path / "r"))
+        assert call["jobs"] == jobs and call["engine"] == "slurm" and call["rows"] == "all"
+        header, *rows = call["table"].splitlines()
         assert header.split() == ["description", "seed", "resolution", "bond_law", "calibration", "calibration_overrides"]
         assert [row.split() for row in rows] == [
             [f"t-s{seed}", str(seed), "'smoke'", repr(law), repr(f"calibration/specimen/{file}"), js.dumps({"x": 1.0}).replace(" ", "")]
-            for seed in (3, 4)]
+            for seed in seeds]
 
 
-def test_the_specimen_calibration_refuses_a_cohfrict_ductility_for_cpm(capsys):
+def test_the_specimen_calibration_stops_on_a_failed_row_naming_it_and_its_logs(monkeypatch, tmp_path):
     from calibration.specimen import calibrate
+    monkeypatch.setattr(calibrate.sweep, "run", lambda *args, **kwargs: ["t-s2", "t-s3"])
     with pytest.raises(SystemExit) as stop:
-        calibrate.main(["--bond-law", "cpm", "--ductility", "0.2"])
-    assert stop.value.code == 2 and "--ductility" in capsys.readouterr().err
+        calibrate.run_batch({"x": 1.0}, [1, 2, 3], "smoke", str(tmp_path), "t", "local", "cohfrict")
+    assert str(stop.value) == (f"calibrate: 2 of 3 specimen runs failed: t-s2, t-s3 "
+                               f"(logs in {os.path.join(str(tmp_path), 'specimen', 'logs')})")

@@ -59,7 +59,7 @@ def lab_targets():
                                                                                        curve["stress_MPa"])}
 
 
-def run_batch(cal, seeds, resolution, results, tag, engine="local", bond_law="cohfrict"):
+def run_batch(cal, seeds, resolution, results, tag, engine, bond_law):
     """Run one specimen per seed with calibration values ``cal`` through the sweep runner; return their summaries.
 
     The same runner as every make target (lib/batch/sweep.py): ``engine`` is ``local``

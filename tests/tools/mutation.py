@@ -43,6 +43,20 @@ STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no_tests", 33: "no_tests"
 
 # Survivors that cannot change any observable behaviour: mutant name -> why. Each was read, not guessed.
 EQUIVALENT = {
+    # calibration/specimen/calibrate.py (judged on the mutants of 2026-12-24's run; docs/testing.md)
+    **{f"calibration.specimen.calibrate.x_main__mutmut_{n}": "argparse's prog, description or an option's help "
+       "text changed or dropped: only what --help prints changes" for n in (
+           2, 3, 4, 5, 6, 7, 8, 21, 26, 34, 35, 48, 52, 56, 57, 61, 65, 71, 72, 75, 78, 81, 82, 102, 106, 121, 122,
+           123, 125, 127, 130, 131, 132, 134, 136, 139, 140)},
+    **{f"calibration.specimen.calibrate.x_main__mutmut_{n}": "print's flush changed or dropped: the same line is "
+       "printed, only when it reaches the terminal changes" for n in (205, 207, 224)},
+    **{f"calibration.specimen.calibrate.x_run_batch__mutmut_{n}": "the batch table's file name in its own temporary "
+       "folder (or the working directory for a bare name): the path goes to sweep.run, which reads it, and nothing "
+       "else names it" for n in (4, 6, 7)},
+    "calibration.specimen.calibrate.x_main__mutmut_227": "`<=` for `<` on the tolerance: differs only when a "
+        "four-seed mean lands exactly on target x (1 +- tolerance) in floating point",
+    "calibration.specimen.calibrate.x_main__mutmut_248": "`>=` for `>` on the 1e-6 floor of |dlog knob|: differs "
+        "only when two runs' knobs differ by exactly that log step",
     **{f"calibration.grainlearning.x_posterior__mutmut_{n}": "np.asarray without dtype=float: GrainLearning's "
        "weights and samples are floats, and integer weights are divided by their float sum at once"
        for n in (4, 6, 11, 13)},
