@@ -3,7 +3,9 @@
 
 A plane 50 mm x 100 mm section of the 50 mm x 100 mm cylinder is compressed
 between rigid platens moving at constant velocity, unconfined, until the stress
-has fallen to ``stop_fraction`` of its peak, so the post-peak branch is recorded.
+has fallen to ``stop_fraction`` of its peak and the platens have passed the laboratory
+curve's last strain, so the post-peak branch is recorded and every seed covers the
+laboratory curve (the seeds' mean curve then holds every seed at every strain).
 Stress is the mean platen reaction over (width x out-of-plane thickness), strain
 the platen travel over the initial height. The loading rate is far above the
 laboratory's but keeps the inertial number below 1e-3 (reported), so the test is
@@ -158,8 +160,10 @@ if p["bench_bare_steps"]:
     sys.exit(0)
 lab = pd.read_csv(os.path.join(results.repo_root(), observations.REFERENCE_CURVES["specimen"]))
 lab_peak_strain = float(lab["strain"][lab["stress_MPa"].idxmax()])
-# with observations for a calibration tool the run goes on until it covers the lab curve's strains
-obs_end_strain = float(lab["strain"].max()) if p["observations"] else 0.0
+# every run goes on until it covers the lab curve's strains: a run that stopped at half its own peak before
+# the lab curve's end would leave the seeds' mean curve there to the seeds that fail late, and the calibration
+# tools compare on the lab curve's grid
+obs_end_strain = float(lab["strain"].max())
 peak = {"stress": 0.0, "strain": 0.0}
 
 
