@@ -615,17 +615,15 @@ def column_settlement(before, after):
     compaction = h0 * (1 - (1 - n0) / (1 - n1))
     middle = 0.5 * (before["x0_m"] + before["x1_m"])
     out_of_span, outward, down = 0, [], []
-    positions = after.get("followed", {})
-    positions = {str(k): v for k, v in positions.items()}
+    positions = {str(k): v for k, v in after.get("followed", {}).items()}  # ids are strings once through JSON
     for cid, (x, y) in before["stones"].items():
-        cid = str(cid)
-        if cid not in positions:
+        if str(cid) not in positions:
             raise AnalysisInputError(f"stone {cid} of the column before has no position in the reading after "
                                      "(its 'followed')")
-        x1, y1 = positions[cid]
-        out_of_span += not (after["x0_m"] <= x1 <= after["x1_m"])
-        outward.append(np.sign(x - middle) * (x1 - x))
-        down.append(y - y1)
+        x_end, y_end = positions[str(cid)]
+        out_of_span += not (after["x0_m"] <= x_end <= after["x1_m"])
+        outward.append(np.sign(x - middle) * (x_end - x))
+        down.append(y - y_end)
     return {"height_before_mm": 1e3 * h0, "height_after_mm": 1e3 * h1, "shortening_mm": 1e3 * (h0 - h1),
             "compaction_mm": 1e3 * compaction, "flow_mm": 1e3 * (h0 - h1 - compaction),
             "porosity_before": n0, "porosity_after": n1, "stones_before": len(before["stones"]),
