@@ -7,6 +7,8 @@ driver must take from the driver's own rule (its docstring), not from its output
 """
 import json
 import math
+import os
+import time
 
 import pytest
 
@@ -64,7 +66,7 @@ def test_the_first_step_is_the_modulus_ratio_and_the_peak_rule_with_the_laws_fir
                                          rel=1e-12)
     # the runs: the law, the resolution and the seeds asked for, one tag per iteration
     assert [c["tag"] for c in stand_in.calls] == ["it0", "it1"]
-    assert all(c["bond_law"] == law and c["resolution"] == "default" and c["seeds"] == [1, 2, 3, 4]
+    assert all(c["bond_law"] == law and c["resolution"] == "default" and c["seeds"] == calibrate.study_seeds()
                for c in stand_in.calls)
     # the record: the last values run, the law, and each iteration's figures beside its values
     assert record["_calibrated"]["bond_law"] == law and record["_about"] == "a stand-in"
@@ -151,10 +153,8 @@ def test_the_start_and_output_default_to_the_laws_file(tmp_path, monkeypatch, la
     assert math.isclose(stand_in.calls[0]["cal"]["mortar_young_Pa"], START[law]["mortar_young_Pa"])
 
 
-def test_the_defaults_four_seeds_four_iterations_the_default_resolution_and_the_engine_from_the_environment(
+def test_the_defaults_the_studys_seeds_four_iterations_the_default_resolution_and_the_engine_from_the_environment(
         tmp_path, monkeypatch):
-    import os
-    import time
 
     # a stand-in whose mean jumps by 10 % every run never settles: the default number of iterations all run
     stand_in = StandIn("cpm", p0=4.0, m0=100.0, beta=1.0, noise=(0.0, 0.1, -0.1, 0.1, -0.1))
@@ -175,7 +175,12 @@ def test_the_defaults_four_seeds_four_iterations_the_default_resolution_and_the_
     assert len(seen) == 4
     args, kwargs = seen[0]
     cal, seeds, resolution, results, tag, engine = args[:6]
-    assert seeds == [1, 2, 3, 4] and resolution == "default" and tag == "it0" and engine == "slurm"
+    # the study's seeds: the specimen table's seed column, read here from the file itself
+    rows = [line.split() for line in open(os.path.join(calibrate.ROOT, "yade_scripts", "specimen.table"))
+            if line.strip() and not line.startswith("#")]
+    table_seeds = [int(row[rows[0].index("seed")]) for row in rows[1:]]
+    assert len(table_seeds) >= 8 and seeds == table_seeds
+    assert resolution == "default" and tag == "it0" and engine == "slurm"
     assert results == os.path.join(calibrate.ROOT, "results", "calibration")
     assert not any(k.startswith("_") for k in cal), "the file's records are not calibration values"
     record = json.loads(out.read_text())
@@ -184,7 +189,7 @@ def test_the_defaults_four_seeds_four_iterations_the_default_resolution_and_the_
     assert stamp["resolution"] == "default" and stamp["targets"] == TARGET
     import calendar
     assert abs(calendar.timegm(time.strptime(stamp["date_utc"], "%Y-%m-%dT%H:%M:%SZ")) - time.time()) < 120
-    assert all(h["seeds"] == [1, 2, 3, 4] for h in stamp["history"])
+    assert all(h["seeds"] == table_seeds for h in stamp["history"])
 
 
 def test_the_secant_beta_is_the_peak_per_unit_k_over_the_knob_from_the_last_two_runs(tmp_path, monkeypatch):

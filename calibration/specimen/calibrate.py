@@ -22,7 +22,7 @@ onset strain e0 in place of d: Cpm's tensile strength is E * e0, so k scales the
 damage shape the post-peak branch and are not fitted here (calibration/specimen/README.md says how
 they were chosen).
 
-Each step runs the specimen at the study's resolution for every seed given, as
+Each step runs the specimen at the study's resolution for every seed given (default: the study's), as
 parallel single-thread jobs of one yade-batch table, and uses their mean. The
 result is written to parameters.json with a record of how it was obtained.
 """
@@ -80,6 +80,11 @@ def run_batch(cal, seeds, resolution, results, tag, engine, bond_law):
     return [io.read_json(layout.summary_path(results, "specimen", f"{tag}-s{seed}")) for seed in seeds]
 
 
+def study_seeds():
+    """The seeds the study runs: yade_scripts/specimen.table's ``seed`` column (ints, in table order)."""
+    return [int(row["seed"]) for row in layout.table_rows(layout.TABLE_OF_EXPERIMENT["specimen"])]
+
+
 def k_total(start, cal):
     """Common scale factor applied so far (moduli and strengths)."""
     return cal[knobs.SPECIMEN_MODULI[0]] / start[knobs.SPECIMEN_MODULI[0]]
@@ -88,7 +93,8 @@ def k_total(start, cal):
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python3 -m calibration.specimen.calibrate", description=__doc__.splitlines()[0])
     parser.add_argument("--resolution", default="default")
-    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4], help="the seeds of yade_scripts/specimen.table")
+    parser.add_argument("--seeds", type=int, nargs="+", default=study_seeds(),
+                        help="default: the study's, yade_scripts/specimen.table's seed column")
     parser.add_argument("--iterations", type=int, default=4)
     parser.add_argument("--tolerance", type=float, default=0.03,
                         help="relative, on the peak and on the modulus (the issue asks the peak within 3 %%)")
