@@ -259,9 +259,15 @@ def form_cpm_bonds(detection_factor, bond_type, film_strength_ratio):
     return counts
 
 
+# A Cpm bond counts as broken from this damage on: it carries under 1 % of its undamaged tension (Cpm itself
+# deletes a bond only once it opens past its omegaThreshold, ~1).
+CPM_BROKEN_DAMAGE = 0.99
+
+
 def intact_cpm_bonds():
-    """Number of cohesive Cpm contacts not fully damaged (Cpm deletes a bond once it opens past its threshold)."""
-    return sum(1 for inter in O.interactions if getattr(inter.phys, "isCohesive", False) and inter.phys.omega < 0.99)
+    """Number of cohesive Cpm contacts whose damage is below :data:`CPM_BROKEN_DAMAGE`."""
+    return sum(1 for inter in O.interactions
+               if getattr(inter.phys, "isCohesive", False) and inter.phys.omega < CPM_BROKEN_DAMAGE)
 
 
 def scale_density(model, factor):
