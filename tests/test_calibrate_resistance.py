@@ -6,6 +6,7 @@ along a known law; the driver must recover the friction that made the
 best value sits at a bound. The YADE model itself is calibrated by
 ``make calibrate-resistance`` (its record lives in calibration/bed/parameters.json).
 """
+import json
 import os
 import re
 
@@ -125,4 +126,146 @@ def test_a_curve_below_the_range_gives_the_lower_bound_and_says_so(tmp_path):
     record = calibrate.calibrate_friction(model, base, 0.7, max_runs=2, jobs=1)
     assert record["value"] == pytest.approx(calibrate.BOUNDS[0])
     assert record["at_bound"]
+
+
+
+class FileStandIn(StandIn):
+    """StandIn whose runs without an override take the friction of the bed calibration file they are given
+    (the command's ``bed_calibration`` setting), and write the run's summary as the script does."""
+
+    def run(self, run_name, *extra, tolerate_failure=False):
+        if not any("'ballast_friction'" in arg for arg in extra):
+            path = next(s.split("=", 1)[1].strip("'") for s in self.settings if s.startswith("bed_calibration="))
+            with open(path) as stream:
+                extra = (*extra, f"{{'ballast_friction': {json.load(stream)['ballast_friction']}}}")
+        series = super().run(run_name, *extra)
+        with open(os.path.join(os.path.dirname(series), "summary.json"), "w") as stream:
+            json.dump({"ballast_friction": self.calls[-1]}, stream)
+        return series
+
+
+def _command(tmp_path, monkeypatch, true_friction, start_friction, *argv):
+    """calibrate.main on FileStandIn runs against a curve made at ``true_friction``; returns (record, models,
+    the parameter file, stdout)."""
+    y = np.linspace(0.0, 6.0, 61)
+    measured = tmp_path / "measured.csv"
+    pd.DataFrame({"displacement_mm": y, "resistance_kN": _law(y, true_friction)}).to_csv(measured, index=False)
+    parameters = tmp_path / "parameters.json"
+    cal = json.load(open(os.path.join(ROOT, "calibration", "bed", "parameters.json")))
+    cal["ballast_friction"] = start_friction
+    parameters.write_text(json.dumps(cal))
+    models = []
+
+    def make(exp, results, resolution, measured_csv, settings=()):
+        models.append(FileStandIn(exp, results, resolution, str(measured), settings))
+        models[-1].calls, models[-1].measured_given = [], measured_csv
+        return models[-1]
+
+    monkeypatch.setattr(calibrate.loop, "Model", make)
+    monkeypatch.setattr(loop, "RUN_SLOTS", loop.RUN_SLOTS)  # the command sets its own: put it back after
+    record = calibrate.main(["--results", str(tmp_path / "results"), "--resolution", "smoke", "--parameters",
+                             str(parameters), *argv])
+    return record, models, parameters, cal
+
+
+def test_the_command_calibrates_the_file_it_is_given_and_records_how(tmp_path, monkeypatch, capsys):
+    record, models, parameters, cal = _command(tmp_path, monkeypatch, 0.83, 0.7, "--max-runs", "3", "--jobs", "1")
+    (model,) = models
+    # every run reads the file being calibrated, at the resolution asked, against the experiment's measured curve
+    assert model.settings == (f"bed_calibration='{os.path.abspath(parameters)}'",)
+    assert model.resolution == "smoke" and model.results == str(tmp_path / "results")
+    assert model.measured_given == os.path.join(ROOT, loop.EXPERIMENTS["resistance"].measured)
+    assert loop.RUN_SLOTS._initial_value == 1
+    assert record["value"] == pytest.approx(0.83, rel=0.02) and record["target"] == loop.EXPERIMENTS["resistance"].measured
+    written = json.loads(parameters.read_text())
+    assert written["ballast_friction"] == record["value"] and written["_calibrated"] == json.loads(json.dumps(record))
+    kept = ("ballast_friction", "_calibrated")
+    assert {k: v for k, v in written.items() if k not in kept} == {k: v for k, v in cal.items() if k not in kept}
+    lines = capsys.readouterr().out.splitlines()
+    for line, run in zip(lines, record["runs"]):
+        assert line == (f"calibrate-resistance: ballast_friction {run['ballast_friction']:.4g}: RMSE "
+                        f"{run['rmse_vs_measured_kN']:.2f} kN, R2 {run['r2_vs_measured']:.2f}, "
+                        f"r {run['correlation_vs_measured']:.3f}")
+    assert lines[-1] == (f"calibrate-resistance: chosen {record['value']:.4g}; RMSE "
+                         f"{record['before']['rmse_vs_measured_kN']:.2f} -> {record['after']['rmse_vs_measured_kN']:.2f} kN")
+    assert len(lines) == len(record["runs"]) + 1, "the baseline was made with the file's friction: not run again"
+
+
+def test_a_dry_run_reports_and_leaves_the_file_alone(tmp_path, monkeypatch):
+    _, _, parameters, cal = _command(tmp_path, monkeypatch, 0.83, 0.7, "--dry-run", "--max-runs", "1", "--jobs", "2")
+    assert json.loads(parameters.read_text()) == cal
+    assert loop.RUN_SLOTS._initial_value == 2
+
+
+def test_a_baseline_made_with_another_friction_is_run_again(tmp_path, monkeypatch, capsys):
+    # a baseline left by an earlier run at friction 0.5, the file now at 0.7: the baseline is made again
+    folder = tmp_path / "results" / "resistance" / loop.EXPERIMENTS["resistance"].baseline[1]
+    folder.mkdir(parents=True)
+    y = np.linspace(0.0, 6.0, 121)
+    pd.DataFrame({"displacement_mm": y, "resistance_kN": _law(y, 0.5)}).to_csv(folder / "series.csv", index=False)
+    (folder / "summary.json").write_text(json.dumps({"ballast_friction": 0.5}))
+    record, (model,), _, _ = _command(tmp_path, monkeypatch, 0.83, 0.7, "--max-runs", "1", "--jobs", "1")
+    assert model.calls[0] == 0.7 and record["before"]["ballast_friction"] == 0.7
+    assert f"was made with ballast_friction 0.5, not 0.7: running it again" in capsys.readouterr().out
+
+
+def test_the_chosen_line_says_when_the_value_sits_at_a_bound(tmp_path, monkeypatch, capsys):
+    record, _, _, _ = _command(tmp_path, monkeypatch, 0.2, 0.7, "--max-runs", "1", "--jobs", "1")
+    assert record["at_bound"] and record["value"] == calibrate.BOUNDS[0]
+    assert f"chosen {record['value']:.4g} (at a bound);" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, friction, message", [
+    (["--max-runs", "-1"], 0.7, "error: --max-runs must be >= 0 and --jobs >= 1"),
+    (["--jobs", "0"], 0.7, "error: --max-runs must be >= 0 and --jobs >= 1"),
+    ([], 0.05, "ballast_friction 0.05 outside"),
+    ([], 5.0, "ballast_friction 5.0 outside"),
+    (["--resolution", "huge"], 0.7, "argument --resolution"),
+])
+def test_a_bad_argument_or_file_is_refused_before_any_run(tmp_path, monkeypatch, capsys, argv, friction, message):
+    with pytest.raises(SystemExit) as stop:
+        _command(tmp_path, monkeypatch, 0.83, friction, *argv)
+    assert stop.value.code == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / "results").exists()
+
+
+def test_the_bounds_edges_are_accepted(tmp_path, monkeypatch):
+    for edge in calibrate.BOUNDS:
+        folder = tmp_path / f"at{edge}"
+        folder.mkdir()
+        record, _, _, _ = _command(folder, monkeypatch, 0.83, edge, "--max-runs", "0", "--jobs", "1", "--dry-run")
+        assert record["before"]["ballast_friction"] == edge
+
+
+def test_the_commands_defaults_reach_the_runs(tmp_path, monkeypatch):
+    # no options but --dry-run (the shipped file is read, not written): the repository's results folder,
+    # default resolution, the shipped bed calibration, two runs at once and two Gauss-Newton runs
+    given, calls = [], []
+    y = np.linspace(0.0, 6.0, 61)
+    measured = tmp_path / "measured.csv"
+    pd.DataFrame({"displacement_mm": y, "resistance_kN": _law(y, 0.83)}).to_csv(measured, index=False)
+
+    def make(exp, results, resolution, measured_csv, settings=()):
+        given.append((results, resolution, settings))
+        model = FileStandIn(exp, str(tmp_path / "results"), resolution, str(measured), settings)
+        model.calls = []
+        return model
+
+    real = calibrate.calibrate_friction
+    monkeypatch.setattr(calibrate.loop, "Model", make)
+    monkeypatch.setattr(calibrate, "calibrate_friction", lambda *a, **k: (calls.append(a[3:]), real(*a, **k))[1])
+    monkeypatch.setattr(loop, "RUN_SLOTS", loop.RUN_SLOTS)
+    before = open(calibrate.PARAMETERS).read()
+    calibrate.main(["--dry-run"])
+    assert open(calibrate.PARAMETERS).read() == before
+    assert given == [(os.path.join(ROOT, "results"), "default",
+                      (f"bed_calibration='{os.path.join(ROOT, 'calibration', 'bed', 'parameters.json')}'",))]
+    assert calls == [(2, 2)] and loop.RUN_SLOTS._initial_value == 2
+
+
+@pytest.mark.parametrize("resolution", ["smoke", "default", "paper"])
+def test_each_resolution_named_reaches_the_runs(tmp_path, monkeypatch, resolution):
+    _, (model,), _, _ = _command(tmp_path, monkeypatch, 0.83, 0.7, "--max-runs", "0", "--jobs", "1", "--dry-run",
+                                 "--resolution", resolution)
+    assert model.resolution == resolution
 

@@ -46,7 +46,7 @@ SWITCH = loop.Switch("ballast_friction", "ballast contact friction (the blank of
 
 def _scores(model, series_csv):
     """RMSE, R^2 and Pearson's r of a run against the measured curve."""
-    y, q = read_columns(series_csv, ["displacement_mm", "resistance_kN"], min_rows=2)
+    y, q = read_columns(series_csv, ["displacement_mm", "resistance_kN"])  # the comparison asks its own minimum
     return eq1.compare_with_reference(model.xm, model.ym, y, q)
 
 

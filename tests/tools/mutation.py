@@ -93,9 +93,12 @@ EQUIVALENT = {
     **{f"calibration.resistance.calibrate.x_calibrate_friction__mutmut_{n}": "how many runs go at once (jobs 3 "
        "for 2, or loop.calibrate's own default): each run's result depends on its parameters only, not on the "
        "runs beside it" for n in (2, 22)},
-    **{f"calibration.resistance.calibrate.x__scores__mutmut_{n}": "read_columns's min_rows 2 made 3 or 1: "
-       "analysis.resistance.compare_with_reference refuses a curve of fewer than 5 points after it, so a run of "
-       "1-4 points is refused either way (AnalysisInputError)" for n in (7, 13)},
+    # (judged on the mutants of 2026-12-24's run, after _scores' redundant min_rows went)
+    **{f"calibration.resistance.calibrate.x_main__mutmut_{n}": "argparse's prog, description or an option's help "
+       "text changed or dropped: only what --help prints changes" for n in (
+           2, 3, 4, 5, 6, 7, 8, 40, 44, 48, 49, 50, 54, 58, 62, 63, 66, 69, 72, 73, 76, 79, 84, 85)},
+    **{f"calibration.resistance.calibrate.x_main__mutmut_{n}": "print's flush changed or dropped: the same line is "
+       "printed, only when it reaches the terminal changes" for n in (151, 153, 154)},
     **{f"calibration.track.table4.x_{fn}__mutmut_{n}": "np.asarray(t) without dtype=float: the times meet the float "
        "amplitudes and 2 pi f in the arithmetic, so an integer or float input gives the same float64 curve"
        for fn, n in (("displacement", 3), ("displacement", 5), ("reference_curve", 10), ("reference_curve", 12))},
