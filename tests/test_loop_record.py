@@ -426,8 +426,10 @@ def test_the_command_loops_writes_its_summary_and_keeps_the_others(tmp_path, mon
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--max-runs", "-1"], "--max-runs must be >= 0"),
-    (["--stages", "0"], "--stages must be >= 1"),
+    (["--max-runs", "-1"], "error: --max-runs must be >= 0"),
+    (["--stages", "0"], "error: --stages must be >= 1"),
+    (["--resolution", "huge"], "argument --resolution: invalid choice"),
+    (["--experiments", "resistance", "bed"], "argument --experiments: invalid choice"),
     (["--measured", "resistance"], "expected EXPERIMENT=CSV"),
     (["--measured", "bed=x.csv"], "expected EXPERIMENT=CSV with EXPERIMENT one of specimen, resistance, track"),
     (["--measured", "resistance=/nonexistent.csv"], "no such file"),
@@ -440,3 +442,70 @@ def test_the_command_refuses_bad_arguments_before_any_run(tmp_path, monkeypatch,
         loop.main(["--experiments", "resistance", "--results", str(tmp_path), *args])
     assert exc.value.code == 2 and message in capsys.readouterr().err
     assert StandIn.calls == [] and not (tmp_path / "loop").exists()
+
+
+def _recorded_main(tmp_path, monkeypatch, *argv):
+    """loop.main with close_loop replaced by a recorder; returns (the calls, stdout)."""
+    calls = []
+    keys = ("effect", "mechanism", "switch", "switches", "parameters", "parameter_uncertainty", "at_bound",
+            "rmse_before", "rmse_after", "r2_before", "r2_after", "measured", "figure")
+
+    def close(exp, results, resolution, measured_csv, max_runs, jobs, out_dir, tag="", settings=(), max_stages=2):
+        calls.append({"exp": exp.name, "results": results, "resolution": resolution, "measured": measured_csv,
+                      "max_runs": max_runs, "jobs": jobs, "out_dir": out_dir, "tag": tag, "settings": settings,
+                      "stages": max_stages})
+        return {k: (1.5 if k.startswith(("rmse", "r2")) else exp.name) for k in keys}
+
+    monkeypatch.setattr(loop, "close_loop", close)
+    monkeypatch.setattr(loop, "_track_reference", lambda out_dir: os.path.join(out_dir, "track_reference.csv"))
+    monkeypatch.setattr(loop, "RUN_SLOTS", loop.RUN_SLOTS)
+    loop.main(["--results", str(tmp_path / "results"), *argv])
+    return sorted(calls, key=lambda c: c["exp"])
+
+
+def test_the_commands_defaults_loop_every_experiment_at_default_resolution(tmp_path, monkeypatch, capsys):
+    calls = _recorded_main(tmp_path, monkeypatch)
+    out_dir = str(tmp_path / "results" / "loop")
+    assert [c["exp"] for c in calls] == sorted(loop.EXPERIMENTS)
+    for c in calls:
+        assert (c["results"], c["resolution"], c["max_runs"], c["jobs"], c["tag"], c["settings"], c["stages"]) == \
+            (str(tmp_path / "results"), "default", 2, 2, "", [], 2), c
+        # the shipped measured curve, or for the track Table 4's reference written into the loop's folder
+        expected = (os.path.join(out_dir, "track_reference.csv") if c["exp"] == "track"
+                    else os.path.join(loop.ROOT, loop.EXPERIMENTS[c["exp"]].measured))
+        assert c["measured"] == expected and c["out_dir"] == out_dir
+    assert loop.RUN_SLOTS._initial_value == 2
+    out = capsys.readouterr().out
+    summary = json.loads((tmp_path / "results" / "loop" / "summary.json").read_text())
+    assert out.endswith(json.dumps(summary, indent=2, default=float) + "\n"), "the summary printed as written"
+    assert sorted(summary) == sorted(loop.EXPERIMENTS)
+
+
+def test_the_command_takes_its_edges_and_a_measured_path_with_an_equals_sign(tmp_path, monkeypatch):
+    measured = tmp_path / "a=b.csv"
+    pd.DataFrame({"displacement_mm": Y_MM, "resistance_kN": _total(Y_MM, k=HIDDEN_K)}).to_csv(measured, index=False)
+    calls = _recorded_main(tmp_path, monkeypatch, "--experiments", "resistance", "--max-runs", "0", "--stages", "1",
+                           "--jobs", "0", "--resolution", "paper", "--measured", f"resistance={measured}")
+    (c,) = calls
+    assert (c["max_runs"], c["stages"], c["resolution"], c["measured"]) == (0, 1, "paper", str(measured))
+    assert loop.RUN_SLOTS._initial_value == 1, "no fewer than one run at once"
+
+
+def test_the_results_folder_defaults_to_the_repositorys(tmp_path, monkeypatch):
+    # --results left out: results/ under the repository's root (here a stand-in root), wherever the command runs
+    monkeypatch.setattr(loop, "ROOT", str(tmp_path))
+    calls = []
+
+    def close(exp, results, *args, **kwargs):
+        calls.append(results)
+        return {k: (1.0 if k.startswith(("rmse", "r2")) else "x") for k in (
+            "effect", "mechanism", "switch", "switches", "parameters", "parameter_uncertainty", "at_bound",
+            "rmse_before", "rmse_after", "r2_before", "r2_after", "measured", "figure")}
+
+    monkeypatch.setattr(loop, "close_loop", close)
+    monkeypatch.setattr(loop, "RUN_SLOTS", loop.RUN_SLOTS)
+    (tmp_path / "sub").mkdir()
+    monkeypatch.chdir(tmp_path / "sub")
+    loop.main(["--experiments", "specimen", "--resolution", "default"])
+    assert calls == [os.path.join(str(tmp_path), "results")]
+    assert (tmp_path / "results" / "loop" / "summary.json").exists()
