@@ -33,6 +33,8 @@ SPECIMEN_STRENGTHS = ("mortar_bond_normal_Pa", "mortar_bond_shear_Pa", "film_bon
 # strain, so the moduli carry it; the cohesion is its only strength in Pa. Its ductility is the
 # fracture strain over the onset strain.
 SPECIMEN_STRENGTHS_CPM = ("shear_cohesion_Pa",)
+# per bond law: the strengths the common factor scales, and the value the ductility knob sets
+SPECIMEN_STRENGTHS_OF = {"cohfrict": SPECIMEN_STRENGTHS, "cpm": SPECIMEN_STRENGTHS_CPM}
 SPECIMEN_DUCTILITY = {"cohfrict": "bond_ductility", "cpm": "relative_ductility"}
 SPECIMEN_DEFAULTS = {"stiffness_strength_factor": 1.0, "bond_ductility": 0.0}
 KNOBS = {
@@ -50,15 +52,14 @@ def apply_specimen(calibration, stiffness_strength_factor, bond_ductility, bond_
     calibration : dict
         Values of ``calibration/specimen/parameters.json`` (moduli and strengths in Pa).
     stiffness_strength_factor : float
-        Common factor on ``SPECIMEN_MODULI`` and ``SPECIMEN_STRENGTHS`` (dimensionless, > 0).
+        Common factor on ``SPECIMEN_MODULI`` and the law's strengths (``SPECIMEN_STRENGTHS_OF``; dimensionless, > 0).
     bond_ductility : float
         Replaces the law's ductility (``SPECIMEN_DUCTILITY``) when > 0 (ratio); 0 keeps the file's.
     bond_law : {"cohfrict", "cpm"}
         The bonds' law, which names the strengths and the ductility.
     """
     out = dict(calibration)
-    strengths = SPECIMEN_STRENGTHS_CPM if bond_law == "cpm" else SPECIMEN_STRENGTHS
-    for name in SPECIMEN_MODULI + strengths:
+    for name in SPECIMEN_MODULI + SPECIMEN_STRENGTHS_OF[bond_law]:
         out[name] = calibration[name] * stiffness_strength_factor
     if bond_ductility > 0:
         out[SPECIMEN_DUCTILITY[bond_law]] = bond_ductility

@@ -59,8 +59,7 @@ def test_the_first_step_is_the_modulus_ratio_and_the_peak_rule_with_the_laws_fir
     knob, beta_first, _ = calibrate.PEAK_KNOB[law]
     first, second = stand_in.calls[0]["cal"], stand_in.calls[1]["cal"]
     k = TARGET["secant_modulus_at_half_peak_MPa"] / 100.0
-    strengths = knobs.SPECIMEN_STRENGTHS_CPM if law == "cpm" else knobs.SPECIMEN_STRENGTHS
-    for name in knobs.SPECIMEN_MODULI + strengths:
+    for name in knobs.SPECIMEN_MODULI + knobs.SPECIMEN_STRENGTHS_OF[law]:
         assert second[name] == pytest.approx(k * first[name], rel=1e-12), name
     assert second[knob] == pytest.approx(first[knob] * (TARGET["peak_stress_MPa"] / (4.0 * k)) ** (1 / beta_first),
                                          rel=1e-12)

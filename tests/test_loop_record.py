@@ -444,8 +444,8 @@ def test_the_command_refuses_bad_arguments_before_any_run(tmp_path, monkeypatch,
     assert StandIn.calls == [] and not (tmp_path / "loop").exists()
 
 
-def _recorded_main(tmp_path, monkeypatch, *argv):
-    """loop.main with close_loop replaced by a recorder; returns (the calls, stdout)."""
+def _recorded_main(monkeypatch, *argv):
+    """loop.main(argv) with close_loop replaced by a recorder; returns its calls, sorted by experiment."""
     calls = []
     keys = ("effect", "mechanism", "switch", "switches", "parameters", "parameter_uncertainty", "at_bound",
             "rmse_before", "rmse_after", "r2_before", "r2_after", "measured", "figure")
@@ -459,12 +459,12 @@ def _recorded_main(tmp_path, monkeypatch, *argv):
     monkeypatch.setattr(loop, "close_loop", close)
     monkeypatch.setattr(loop, "_track_reference", lambda out_dir: os.path.join(out_dir, "track_reference.csv"))
     monkeypatch.setattr(loop, "RUN_SLOTS", loop.RUN_SLOTS)
-    loop.main(["--results", str(tmp_path / "results"), *argv])
+    loop.main(list(argv))
     return sorted(calls, key=lambda c: c["exp"])
 
 
 def test_the_commands_defaults_loop_every_experiment_at_default_resolution(tmp_path, monkeypatch, capsys):
-    calls = _recorded_main(tmp_path, monkeypatch)
+    calls = _recorded_main(monkeypatch, "--results", str(tmp_path / "results"))
     out_dir = str(tmp_path / "results" / "loop")
     assert [c["exp"] for c in calls] == sorted(loop.EXPERIMENTS)
     for c in calls:
@@ -484,8 +484,9 @@ def test_the_commands_defaults_loop_every_experiment_at_default_resolution(tmp_p
 def test_the_command_takes_its_edges_and_a_measured_path_with_an_equals_sign(tmp_path, monkeypatch):
     measured = tmp_path / "a=b.csv"
     pd.DataFrame({"displacement_mm": Y_MM, "resistance_kN": _total(Y_MM, k=HIDDEN_K)}).to_csv(measured, index=False)
-    calls = _recorded_main(tmp_path, monkeypatch, "--experiments", "resistance", "--max-runs", "0", "--stages", "1",
-                           "--jobs", "0", "--resolution", "paper", "--measured", f"resistance={measured}")
+    calls = _recorded_main(monkeypatch, "--results", str(tmp_path / "results"), "--experiments", "resistance",
+                           "--max-runs", "0", "--stages", "1", "--jobs", "0", "--resolution", "paper",
+                           "--measured", f"resistance={measured}")
     (c,) = calls
     assert (c["max_runs"], c["stages"], c["resolution"], c["measured"]) == (0, 1, "paper", str(measured))
     assert loop.RUN_SLOTS._initial_value == 1, "no fewer than one run at once"
@@ -494,18 +495,8 @@ def test_the_command_takes_its_edges_and_a_measured_path_with_an_equals_sign(tmp
 def test_the_results_folder_defaults_to_the_repositorys(tmp_path, monkeypatch):
     # --results left out: results/ under the repository's root (here a stand-in root), wherever the command runs
     monkeypatch.setattr(loop, "ROOT", str(tmp_path))
-    calls = []
-
-    def close(exp, results, *args, **kwargs):
-        calls.append(results)
-        return {k: (1.0 if k.startswith(("rmse", "r2")) else "x") for k in (
-            "effect", "mechanism", "switch", "switches", "parameters", "parameter_uncertainty", "at_bound",
-            "rmse_before", "rmse_after", "r2_before", "r2_after", "measured", "figure")}
-
-    monkeypatch.setattr(loop, "close_loop", close)
-    monkeypatch.setattr(loop, "RUN_SLOTS", loop.RUN_SLOTS)
     (tmp_path / "sub").mkdir()
     monkeypatch.chdir(tmp_path / "sub")
-    loop.main(["--experiments", "specimen", "--resolution", "default"])
-    assert calls == [os.path.join(str(tmp_path), "results")]
+    calls = _recorded_main(monkeypatch, "--experiments", "specimen", "--resolution", "default")
+    assert [c["results"] for c in calls] == [os.path.join(str(tmp_path), "results")]
     assert (tmp_path / "results" / "loop" / "summary.json").exists()
