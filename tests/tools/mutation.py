@@ -363,6 +363,9 @@ def main(argv=None):
     parser.add_argument("--max-children", type=int, default=1)
     parser.add_argument("--keep", action="store_true", help="reuse the scratch tree and mutmut's results so far")
     parser.add_argument("--summary-only", action="store_true", help="summarize the scratch tree's results")
+    parser.add_argument("--tests", nargs="+", metavar="TEST_FILE",
+                        help="only these test files (a quick look at one module while writing its tests; the "
+                             "figures in docs/ come from runs with every test that reaches the package)")
     parser.add_argument("--rerun-survivors", action="store_true",
                         help="after adding tests: bring them into the scratch tree and rerun its survivors only")
     args = parser.parse_args(argv)
@@ -372,6 +375,11 @@ def main(argv=None):
             parser.error(f"{p}: not a package or file under {', '.join(PACKAGES)}")
     packages = sorted({p.split("/")[0] for p in paths})
     tests = test_files_for(packages)
+    if args.tests:
+        unknown = [t for t in args.tests if not os.path.isfile(os.path.join(ROOT, t))]
+        if unknown:
+            parser.error(f"--tests: no such test file: {', '.join(unknown)}")
+        tests = [os.path.normpath(t) for t in args.tests]
     mutmut = os.path.join(os.path.dirname(sys.executable), "mutmut")
     command = f"{mutmut} run --max-children {args.max_children}"
     start = time.monotonic()
