@@ -112,8 +112,11 @@ MUTATIONS = (
 )
 
 
-def clone(dest):
+def clone(dest, commit=None):
+    """A fresh clone of the repository at ``commit`` (default HEAD)."""
     subprocess.run(["git", "clone", "-q", ROOT, dest], check=True)
+    if commit:
+        subprocess.run(["git", "checkout", "-q", commit], cwd=dest, check=True)
 
 
 def apply(m, repo):
@@ -128,31 +131,90 @@ def apply(m, repo):
 
 
 def _pytest(repo, tests, timeout_s):
+    """pytest's exit code (1 when a test failed; 1 too when the tests hang past ``timeout_s``, as mutmut
+    counts a timeout: CI would fail on its time budget), seconds and its last line."""
     start = time.time()
-    out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests],
-                         cwd=repo, capture_output=True, text=True, timeout=timeout_s,
-                         env=dict(os.environ, YADE_REQUIRED="1"))
+    try:
+        out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests],
+                             cwd=repo, capture_output=True, text=True, timeout=timeout_s,
+                             env=dict(os.environ, YADE_REQUIRED="1"))
+    except subprocess.TimeoutExpired:
+        return 1, round(time.time() - start, 1), f"timeout after {timeout_s} s"
     tail = (out.stdout + out.stderr).strip().splitlines()[-1:] or [""]
     return out.returncode, round(time.time() - start, 1), tail[0]
 
 
-def baseline(tests, timeout_s=1800):
+def baseline(tests, timeout_s=1800, commit=None):
     """Do ``tests`` pass on an unmutated clone? (exit code, seconds, pytest's last line)"""
     with tempfile.TemporaryDirectory(prefix="mutation-baseline-") as tmp:
         repo = os.path.join(tmp, "repo")
-        clone(repo)
+        clone(repo, commit)
         return _pytest(repo, tests, timeout_s)
 
 
-def run(m, timeout_s=1800):
+def run(m, timeout_s=1800, commit=None):
     """Run one mutation in a fresh clone; returns a record (killed: a test failed, pytest exit 1)."""
     with tempfile.TemporaryDirectory(prefix=f"mutation-{m.name}-") as tmp:
         repo = os.path.join(tmp, "repo")
-        clone(repo)
+        clone(repo, commit)
         apply(m, repo)
         code, seconds, last = _pytest(repo, m.tests, timeout_s)
         return {"name": m.name, "path": m.path, "kind": m.kind, "killed": code == 1,
                 "pytest_exit": code, "seconds": seconds, "last_line": last}
+
+
+def survey(mutations, only=None, out=None, check_baseline=True):
+    """Run ``mutations`` (those named in ``only``, default all); print and optionally write the records.
+
+    Returns the exit status: 0 when every mutation was valid and killed. A mutation that no test touches
+    survives without a run (``tests`` empty: running pytest on nothing would run the whole suite).
+    ``check_baseline=False`` skips the unmutated runs (when the whole suite is known to pass at HEAD: its
+    ``make test``); the records say so.
+    """
+    # every clone at the commit the survey started on, whatever is committed while it runs
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True,
+                          check=True).stdout.strip()
+    chosen = [m for m in mutations if only is None or m.name in only]
+    unknown = set(only or ()) - {m.name for m in mutations}
+    if unknown:
+        raise SystemExit(f"unknown mutation(s): {', '.join(sorted(unknown))}")
+    passing = {}
+    for tests in dict.fromkeys(m.tests for m in chosen if m.tests):
+        if not check_baseline:
+            passing[tests] = True
+            continue
+        code, seconds, last = baseline(tests, commit=head)
+        passing[tests] = code == 0
+        print(f"{'baseline' if code == 0 else 'BASELINE FAILS'} {' '.join(tests)} ({seconds:.1f} s: {last})", flush=True)
+    records = []
+    for m in chosen:
+        if not m.tests:
+            records.append({"name": m.name, "path": m.path, "kind": m.kind, "killed": False, "tests": []})
+            print(f"SURVIVED {m.name:26s} (no test touches {m.path})", flush=True)
+            continue
+        if not passing[m.tests]:
+            records.append({"name": m.name, "path": m.path, "kind": m.kind, "killed": False, "invalid": True})
+            print(f"INVALID  {m.name:26s} (its tests fail unmutated)", flush=True)
+            continue
+        try:
+            r = run(m, commit=head)
+        except SystemExit as stale:   # its text is no longer in its file exactly once
+            records.append({"name": m.name, "path": m.path, "kind": m.kind, "killed": False, "invalid": True,
+                            "why": str(stale)})
+            print(f"INVALID  {m.name:26s} ({stale})", flush=True)
+            continue
+        r["tests"] = list(m.tests)
+        records.append(r)
+        print(f"{'killed  ' if r['killed'] else 'SURVIVED'} {m.name:26s} {r['seconds']:7.1f} s  {m.kind}", flush=True)
+    valid = [r for r in records if not r.get("invalid")]
+    killed = sum(r["killed"] for r in valid)
+    print(f"{killed} of {len(valid)} mutations killed ({100.0 * killed / max(1, len(valid)):.0f} %); "
+          f"{len(records) - len(valid)} invalid")
+    if out:
+        with open(out, "w") as stream:
+            json.dump({"killed": killed, "valid": len(valid), "total": len(records), "baseline_checked": check_baseline,
+                       "head": head, "mutations": records}, stream, indent=2)
+    return 0 if killed == len(valid) == len(records) else 1
 
 
 def main(argv=None):
@@ -160,33 +222,7 @@ def main(argv=None):
     parser.add_argument("--only", nargs="*", default=None, help="mutation names (default: all)")
     parser.add_argument("--out", default=None, help="write the records as JSON here")
     args = parser.parse_args(argv)
-    chosen = [m for m in MUTATIONS if args.only is None or m.name in args.only]
-    unknown = set(args.only or ()) - {m.name for m in MUTATIONS}
-    if unknown:
-        raise SystemExit(f"unknown mutation(s): {', '.join(sorted(unknown))}")
-    passing = {}
-    for tests in dict.fromkeys(m.tests for m in chosen):
-        code, seconds, last = baseline(tests)
-        passing[tests] = code == 0
-        print(f"{'baseline' if code == 0 else 'BASELINE FAILS'} {' '.join(tests)} ({seconds:.1f} s: {last})", flush=True)
-    records = []
-    for m in chosen:
-        if not passing[m.tests]:
-            records.append({"name": m.name, "path": m.path, "kind": m.kind, "killed": False, "invalid": True})
-            print(f"INVALID  {m.name:26s} (its tests fail unmutated)", flush=True)
-            continue
-        r = run(m)
-        records.append(r)
-        print(f"{'killed  ' if r['killed'] else 'SURVIVED'} {m.name:26s} {r['seconds']:7.1f} s  {m.kind}", flush=True)
-    valid = [r for r in records if not r.get("invalid")]
-    killed = sum(r["killed"] for r in valid)
-    print(f"{killed} of {len(valid)} mutations killed ({100.0 * killed / max(1, len(valid)):.0f} %); "
-          f"{len(records) - len(valid)} invalid")
-    if args.out:
-        with open(args.out, "w") as stream:
-            json.dump({"killed": killed, "valid": len(valid), "total": len(records), "mutations": records}, stream,
-                      indent=2)
-    return 0 if killed == len(valid) == len(records) else 1
+    return survey(MUTATIONS, args.only, args.out)
 
 
 if __name__ == "__main__":
