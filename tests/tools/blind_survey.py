@@ -21,6 +21,7 @@ import argparse
 import glob
 import json
 import os
+import random
 import re
 import subprocess
 import sys
@@ -95,6 +96,10 @@ def main(argv=None):
     parser.add_argument("--out", default=None, help="write the records as JSON here")
     parser.add_argument("--no-baseline", action="store_true",
                         help="skip the unmutated runs (only when make test has just passed at HEAD)")
+    parser.add_argument("--shuffle", type=int, default=None, metavar="SEED",
+                        help="run the mutations in a random order (this seed), so that a survey stopped early "
+                             "has run a random sample of the list, not its first files")
+    parser.add_argument("--timeout", type=float, default=1800.0, help="s a mutation's tests may run (default 1800)")
     parser.add_argument("--show-tests", action="store_true", help="print each mutation's tests and stop")
     args = parser.parse_args(argv)
     mutations = load(args.list)
@@ -102,7 +107,10 @@ def main(argv=None):
         for m in mutations:
             print(f"{m.name:40s} {len(m.tests):2d}  {' '.join(m.tests)}")
         return 0
-    return yade_mutations.survey(mutations, args.only, args.out, check_baseline=not args.no_baseline)
+    if args.shuffle is not None:
+        random.Random(args.shuffle).shuffle(mutations)
+    return yade_mutations.survey(mutations, args.only, args.out, check_baseline=not args.no_baseline,
+                                 timeout_s=args.timeout)
 
 
 if __name__ == "__main__":

@@ -131,15 +131,15 @@ def apply(m, repo):
 
 
 def _pytest(repo, tests, timeout_s):
-    """pytest's exit code (1 when a test failed; 1 too when the tests hang past ``timeout_s``, as mutmut
-    counts a timeout: CI would fail on its time budget), seconds and its last line."""
+    """pytest's exit code (1: a test failed; None: still running after ``timeout_s``), seconds and its last
+    line. A timeout is not counted as a kill: on a busy machine it says nothing about the mutation."""
     start = time.time()
     try:
         out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests],
                              cwd=repo, capture_output=True, text=True, timeout=timeout_s,
                              env=dict(os.environ, YADE_REQUIRED="1"))
     except subprocess.TimeoutExpired:
-        return 1, round(time.time() - start, 1), f"timeout after {timeout_s} s"
+        return None, round(time.time() - start, 1), f"timeout after {timeout_s} s"
     tail = (out.stdout + out.stderr).strip().splitlines()[-1:] or [""]
     return out.returncode, round(time.time() - start, 1), tail[0]
 
@@ -159,11 +159,11 @@ def run(m, timeout_s=1800, commit=None):
         clone(repo, commit)
         apply(m, repo)
         code, seconds, last = _pytest(repo, m.tests, timeout_s)
-        return {"name": m.name, "path": m.path, "kind": m.kind, "killed": code == 1,
+        return {"name": m.name, "path": m.path, "kind": m.kind, "killed": code == 1, "timeout": code is None,
                 "pytest_exit": code, "seconds": seconds, "last_line": last}
 
 
-def survey(mutations, only=None, out=None, check_baseline=True):
+def survey(mutations, only=None, out=None, check_baseline=True, timeout_s=1800):
     """Run ``mutations`` (those named in ``only``, default all); print and optionally write the records.
 
     Returns the exit status: 0 when every mutation was valid and killed. A mutation that no test touches
@@ -183,7 +183,7 @@ def survey(mutations, only=None, out=None, check_baseline=True):
         if not check_baseline:
             passing[tests] = True
             continue
-        code, seconds, last = baseline(tests, commit=head)
+        code, seconds, last = baseline(tests, timeout_s, commit=head)
         passing[tests] = code == 0
         print(f"{'baseline' if code == 0 else 'BASELINE FAILS'} {' '.join(tests)} ({seconds:.1f} s: {last})", flush=True)
     records = []
@@ -197,7 +197,7 @@ def survey(mutations, only=None, out=None, check_baseline=True):
             print(f"INVALID  {m.name:26s} (its tests fail unmutated)", flush=True)
             continue
         try:
-            r = run(m, commit=head)
+            r = run(m, timeout_s, commit=head)
         except SystemExit as stale:   # its text is no longer in its file exactly once
             records.append({"name": m.name, "path": m.path, "kind": m.kind, "killed": False, "invalid": True,
                             "why": str(stale)})
@@ -205,11 +205,13 @@ def survey(mutations, only=None, out=None, check_baseline=True):
             continue
         r["tests"] = list(m.tests)
         records.append(r)
-        print(f"{'killed  ' if r['killed'] else 'SURVIVED'} {m.name:26s} {r['seconds']:7.1f} s  {m.kind}", flush=True)
-    valid = [r for r in records if not r.get("invalid")]
+        verdict = "TIMEOUT " if r["timeout"] else "killed  " if r["killed"] else "SURVIVED"
+        print(f"{verdict} {m.name:26s} {r['seconds']:7.1f} s  {m.kind}", flush=True)
+    # a timeout decides nothing (rerun it on a quiet machine), like an invalid mutation
+    valid = [r for r in records if not r.get("invalid") and not r.get("timeout")]
     killed = sum(r["killed"] for r in valid)
     print(f"{killed} of {len(valid)} mutations killed ({100.0 * killed / max(1, len(valid)):.0f} %); "
-          f"{len(records) - len(valid)} invalid")
+          f"{len(records) - len(valid)} invalid or timed out")
     if out:
         with open(out, "w") as stream:
             json.dump({"killed": killed, "valid": len(valid), "total": len(records), "baseline_checked": check_baseline,
