@@ -22,7 +22,7 @@ layout = $(or $(layout_answer.$(subst $(space),_,$(1))),$(eval layout_answer.$(s
     $(layout_answer.$(subst $(space),_,$(1))))
 space := $(subst ,, )
 
-.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench pulse-reflection residual-survey calibrate-bayes gl-venv mutation mut-venv mutation-yade lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
+.PHONY: help deps test study study-steps specimen resistance thickness speed speed-seeds loop report bed beds resistance-rate resistance-rate-seeds calibrate-specimen calibrate-resistance biaxial bed-check bench pulse-reflection residual-survey calibrate-bayes gl-venv mutation mut-venv mutation-yade mutation-blind lab-curve loads smoke-bed-fixture shipped-beds study-beds clean
 
 help:
 	@echo "make study               whole study at default resolution: results/ and figures"
@@ -48,6 +48,7 @@ help:
 	@echo "make residual-survey     how often analysis residual answers right on synthetic records (SURVEY_DRAWS per cell, default 200; results/residual_survey.json)"
 	@echo "make mutation            mutmut over analysis/ loads/ calibration/ against the tests that need no YADE (MUTATE=loads/ for one part; results/mutation.json; makes .venv-mut; hours on one core)"
 	@echo "make mutation-yade       one-line mutations of the YADE-side code against their tests (results/mutation_yade.json; ~6 min)"
+	@echo "make mutation-blind      the blind survey: one-line mutations chosen without reading the tests, in a random order (results/mutation_blind.json; hours)"
 	@echo "make bench               speed figures (printed, and written to results/bench.json; BENCH_PARTS=thickness_sweep runs one part)"
 	@echo "make lab-curve           rebuild the reference curves from the paper's published fits"
 	@echo "make loads               regenerate the synthesized 80/120/160 km/h load files"
@@ -397,6 +398,11 @@ mutation: deps mut-venv
 # ~6 min on 2 cores): tests/tools/yade_mutations.py, docs/testing.md
 mutation-yade: deps
 	$(PY) tests/tools/yade_mutations.py --out $(RESULTS)/mutation_yade.json
+
+# The blind survey (issue 31; not in CI; hours on 2 cores): tests/tools/blind_mutations.json, chosen by a reviewer
+# who read only the code, each run against the tests a rule says touch it (tests/tools/blind_survey.py)
+mutation-blind: deps
+	$(PY) tests/tools/blind_survey.py --shuffle 1 --out $(RESULTS)/mutation_blind.json
 
 clean:
 	rm -rf $(RESULTS) report
