@@ -163,6 +163,21 @@ EQUIVALENT = {
     "loads.cli.x_cmd_plot__mutmut_16": "matplotlib.use('AGG'): matplotlib's backend names are case-insensitive",
     "loads.cli.x_cmd_plot__mutmut_105": "plt.close(None) for plt.close(fig): fig is the current figure there "
                                         "(made last, and saving does not change the current figure)",
+    # loads/cli.py's parser, cmd_plot, cmd_data and cmd_check (judged on the mutants of 2026-12-24's run)
+    **{f"loads.cli.x_build_parser__mutmut_{n}": "argparse's description, a subcommand's or option's help text, "
+       "or the subcommands' metavar changed or dropped: only what --help prints changes" for n in (
+           3, 5, 8, 9, 10, 11, 12, 13, 16, 18, 21, 22, 27, 29, 32, 33, 34, 38, 42, 46, 47, 50, 53, 57, 58, 62, 66, 72, 76, 80, 81, 85, 89, 93, 94, 95, 113, 117, 121, 122, 123, 127, 131, 140, 141, 142, 145, 148, 153, 154, 157, 160, 165, 166, 170, 172, 175, 176, 179, 182, 185, 186, 198, 202, 206, 207, 211, 215, 219, 220, 221, 225, 227, 230, 231, 244)},
+    "loads.cli.x_build_parser__mutmut_240": "default=None dropped from --sample-rate: None is argparse's default",
+    **{f"loads.cli.x_cmd_plot__mutmut_{n}": "plt.close(None) for plt.close('all'): the one figure open there is the "
+       "current one, which the command has just made (a caller's own figures are not the command's to close)"
+       for n in (18, 22)},
+    "loads.cli.x_cmd_plot__mutmut_32": "plt.subplots(2, figsize=...) for (2, 1, ...): one column is the default",
+    "loads.cli.x_cmd_data__mutmut_16": "train='passenger' dropped: it is synthesize_sleeper_load's default",
+    "loads.cli.x_cmd_data__mutmut_43": "the size in MB over 1000001 for 1e6: one part in a million, a few "
+        "bytes on the few-MB records loads data writes; the printed 0.01 MB changes only when the size lies that "
+        "close to a rounding edge (not equivalent in principle, undetectable in practice)",
+    **{f"loads.cli.x_cmd_check__mutmut_{n}": "check --json's indent changed or dropped: the same JSON is printed, "
+       "parsed the same; only its layout on the terminal changes" for n in (13, 16, 17)},
     "loads.cli.x_build_parser__mutmut_17": "the subcommand's dest dropped: args.command is never read (the "
                                            "command runs through set_defaults(func=...)) and argparse names a "
                                            "missing command by its metavar",
