@@ -126,7 +126,8 @@ def track_figure(series, layers, path, title="track dynamics"):
 
 def thickness_figure(series_by_cm, layers, path, title="asphalt layer thickness (Figures 12-14)"):
     """Velocity, displacement and stress by layer for each asphalt thickness (cm)."""
-    fig, axes = plt.subplots(3, len(layers), figsize=(4 * len(layers), 9), sharex=True)
+    # squeeze=False: one layer still gives a 3 x 1 grid indexed [row, column]
+    fig, axes = plt.subplots(3, len(layers), figsize=(4 * len(layers), 9), sharex=True, squeeze=False)
     for cm, series in sorted(series_by_cm.items()):
         for j, layer in enumerate(layers):
             for i, (quantity, label) in enumerate((("velocity_m_s", "velocity (m/s)"),

@@ -168,6 +168,15 @@ def test_the_thickness_figure_draws_a_column_per_layer_a_row_per_quantity_and_a_
     assert all(axes[0, 0].get_shared_x_axes().joined(axes[0, 0], ax) for ax in fig.axes[1:]), "one time axis"
 
 
+def test_the_thickness_figure_of_one_layer_is_one_column(tmp_path, saved_figures):
+    # matplotlib squeezes a 3 x 1 grid to a 1-D array of axes: the figure must still index it as rows x columns
+    figures.thickness_figure({8.0: _track_series(1.0)}, LAYERS[:1], str(tmp_path / "th.png"))
+    fig = only_figure(saved_figures, str(tmp_path / "th.png"), (4, 9))
+    assert [ax.get_ylabel() for ax in fig.axes] == [f"{LAYERS[0]} velocity (m/s)", f"{LAYERS[0]} displacement (mm)",
+                                                    f"{LAYERS[0]} stress (MPa, compr. +)"]
+    assert [ax.get_xlabel() for ax in fig.axes] == ["", "", "time (s)"]
+
+
 def test_the_thickness_figures_default_title_and_width(tmp_path, saved_figures):
     figures.thickness_figure({16: _track_series()}, LAYERS, str(tmp_path / "th.png"))
     fig = only_figure(saved_figures, str(tmp_path / "th.png"), (4 * 3, 9))
