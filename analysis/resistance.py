@@ -410,6 +410,9 @@ def rate_equivalence_seeds(fast_curves, slow_curves, window_mm=0.5, y_range=(0.5
     means = [np.mean([running_mean(y, q, window_mm, at) for y, q in curves], axis=0)
              for curves in (fast_curves, slow_curves)]
     ok = np.isfinite(means[0]) & np.isfinite(means[1])
+    if not ok.any():  # each pair overlaps, but no displacement is reached by every push
+        raise AnalysisInputError(f"the packings' mean curves share no point of {y_range} mm: the pushes cover "
+                                 "different displacements")
     mean_curves = _compare_smoothed(at, means[0], means[1], (at[ok].min(), at[ok].max()), window_mm, y_range)
     levels_fast = np.array([pair["mean_fast_kN"] for pair in pairs])
     levels_slow = np.array([pair["mean_slow_kN"] for pair in pairs])
