@@ -361,6 +361,9 @@ EQUIVALENT = {
        "or the subcommands' metavar changed or dropped: only what --help prints changes" for n in (
            3, 5, 8, 9, 10, 11, 12, 13, 16, 18, 21, 22, 27, 29, 32, 33, 34, 38, 42, 46, 47, 50, 53, 57, 58, 62, 66, 72, 76, 80, 81, 85, 89, 93, 94, 95, 113, 117, 121, 122, 123, 127, 131, 140, 141, 142, 145, 148, 153, 154, 157, 160, 165, 166, 170, 172, 175, 176, 179, 182, 185, 186, 198, 202, 206, 207, 211, 215, 219, 220, 221, 225, 227, 230, 231, 244)},
     "loads.cli.x_build_parser__mutmut_240": "default=None dropped from --sample-rate: None is argparse's default",
+    **{f"loads.cli.x_build_parser__mutmut_{n}": "a subcommand's or option's help text changed or dropped (the "
+       "plot and eq2 parsers): only what --help prints changes" for n in (249, 252, 257, 258, 259, 263, 265, 268, 269, 270, 276, 279, 283, 284, 287, 291, 294, 295, 296, 300, 302, 305, 306, 307, 319, 324, 332, 333, 334, 339, 344, 352, 353, 354, 358, 362, 366, 367, 371, 375, 379, 380, 381)},
+    "loads.cli.x_build_parser__mutmut_290": "default=None dropped from plot's --sample-rate: None is argparse's default",
     **{f"loads.cli.x_cmd_plot__mutmut_{n}": "plt.close(None) for plt.close('all'): the one figure open there is the "
        "current one, which the command has just made (a caller's own figures are not the command's to close)"
        for n in (18, 22)},
