@@ -866,16 +866,19 @@ def test_an_offset_and_a_drift_that_cancel_are_found_as_a_pair():
     assert [s["stage"] for s in single["stages"]] == [1] and single["effects"] == []
 
 
+# a simulated curve with curvature, on the measured grid and a wider simulated one (the two tests below)
+_WAVY_X, _WAVY_XS = np.linspace(0.0, 1.0, 60), np.linspace(-0.3, 1.3, 80)
+
+
+def _wavy(v):
+    return 2 + np.sin(3 * np.asarray(v, float))
+
+
 def test_of_two_effects_that_do_not_commute_the_better_order_is_kept():
     # (s + c) exp(-zeta x) on s = 2 + sin 3x: the stages find damping, then the offset on top of it, i.e.
     # s exp(-zeta x) + c; the order the record was made in fits better and replaces it
     rng = np.random.default_rng(1)
-    x = np.linspace(0.0, 1.0, 60)
-    xs = np.linspace(-0.3, 1.3, 80)
-
-    def s(v):
-        return 2 + np.sin(3 * np.asarray(v, float))
-
+    x, xs, s = _WAVY_X, _WAVY_XS, _wavy
     result_y = (s(x) + 0.3) * np.exp(-0.6 * x) + rng.normal(0, 0.02, 60)
     result = residual.diagnose(x, result_y, xs, s(xs))
     assert [st["effect"] for st in result["stages"]] == ["damping", "offset"]
@@ -897,12 +900,7 @@ def test_a_first_pick_that_only_mimics_is_swapped_for_the_effect_put_in():
     # s(x - tau) + c on s = 2 + sin 3x: stage 1 takes damping (the best single mimic of the pair), stage 2 the
     # offset; then the delay in place of the damping lowers the BIC (as many parameters: no margin needed)
     rng = np.random.default_rng(2)
-    x = np.linspace(0.0, 1.0, 60)
-    xs = np.linspace(-0.3, 1.3, 80)
-
-    def s(v):
-        return 2 + np.sin(3 * np.asarray(v, float))
-
+    x, xs, s = _WAVY_X, _WAVY_XS, _wavy
     result = residual.diagnose(x, s(x - 0.05) + 0.3 + rng.normal(0, 0.02, 60), xs, s(xs))
     assert [st["effect"] for st in result["stages"]] == ["damping", "offset"]
     (swap,) = result["swapped"]

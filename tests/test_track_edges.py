@@ -12,6 +12,7 @@ from analysis import cli
 from analysis import track as tr
 from analysis.io import AnalysisInputError
 from conftest import only_figure
+from test_track_analysis import _column
 
 G0 = tr.G0_M_S2
 
@@ -138,17 +139,23 @@ def test_a_fit_that_never_converges_is_named(monkeypatch):
     assert str(error.value) == "velocity fit did not converge"
 
 
-def test_the_fit_keeps_the_best_of_the_starts_that_converged(monkeypatch):
-    # the first start fails, the others converge: the fit is theirs
+def _first_start_fails(monkeypatch, error):
+    """curve_fit made to raise ``error`` on the fit's first start only; returns the list of starts (p0) tried."""
     real, calls = tr.optimize.curve_fit, []
 
     def first_fails(*args, **kwargs):
         calls.append(kwargs["p0"])
         if len(calls) == 1:
-            raise ValueError("x0 is infeasible")
+            raise error
         return real(*args, **kwargs)
 
     monkeypatch.setattr(tr.optimize, "curve_fit", first_fails)
+    return calls
+
+
+def test_the_fit_keeps_the_best_of_the_starts_that_converged(monkeypatch):
+    # the first start fails, the others converge: the fit is theirs
+    calls = _first_start_fails(monkeypatch, ValueError("x0 is infeasible"))
     t = np.arange(301) / 1000.0
     fit = tr.fit_velocity(t, tr.sinusoid_model(t, 0.3, 10.0), frequency_guess=10.0)
     assert fit["frequency_hz"] == pytest.approx(10.0, rel=1e-6) and len(calls) == 3
@@ -560,13 +567,6 @@ def test_the_settlement_refuses_a_velocity_of_another_length_or_not_finite_at_it
 
 
 # --------------------------------------------------------------------------- the column's edges
-def _column(bottom, top, porosity, stones, followed=None, x0=0.0, x1=0.3):
-    reading = {"x0_m": x0, "x1_m": x1, "bottom_m": bottom, "top_m": top, "porosity": porosity, "stones": stones}
-    if followed is not None:
-        reading["followed"] = followed
-    return reading
-
-
 def test_a_stone_on_the_columns_edge_is_still_in_it_and_one_at_its_middle_moves_neither_way():
     before = {1: [0.1, 0.1], 2: [0.15, 0.2], 3: [0.2, 0.1]}
     followed = {1: [0.0, 0.1], 2: [0.16, 0.2], 3: [0.3, 0.1]}  # 1 and 3 end on the edges, 2 was at the middle
@@ -734,15 +734,7 @@ def test_a_fit_below_one_hertz_is_taken():
 
 
 def test_a_start_that_fails_does_not_stop_the_others(monkeypatch):
-    real, calls = tr.optimize.curve_fit, []
-
-    def first_fails(*args, **kwargs):
-        calls.append(kwargs["p0"])
-        if len(calls) == 1:
-            raise RuntimeError("Optimal parameters not found")
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(tr.optimize, "curve_fit", first_fails)
+    calls = _first_start_fails(monkeypatch, RuntimeError("Optimal parameters not found"))
     t = np.arange(301) / 1000.0
     fit = tr.fit_velocity(t, tr.sinusoid_model(t, 0.3, 10.0, 0.01), frequency_guess=10.0, with_phase=True)
     assert len(calls) == 24 and fit["time_shift_s"] == pytest.approx(0.01, abs=1e-6)
