@@ -33,12 +33,12 @@ ROOT = yade_mutations.ROOT
 LIST = os.path.join(os.path.dirname(os.path.abspath(__file__)), "blind_mutations.json")
 
 
-def _names_of(path):
+def _names_of(path, root=ROOT):
     """The ways a test can name ``path``: its file path, its module (dotted) and, for lib, ``from lib import m``."""
     stem, module = os.path.splitext(path)[0], os.path.splitext(path)[0].replace("/", ".")
     names = [re.escape(path), re.escape(module) + r"\b"]
     parent, leaf = os.path.split(stem)
-    if os.path.exists(os.path.join(ROOT, parent, "__init__.py")) and "/" in parent:
+    if os.path.exists(os.path.join(root, parent, "__init__.py")) and "/" in parent:
         # a module of a subpackage (analysis/residual/selection.py): the tests import the package
         names.append(re.escape(parent.replace("/", ".")) + r"\b")
     if parent in ("lib", "analysis", "calibration", "loads") or parent.startswith(("lib/", "analysis/")):
@@ -63,9 +63,9 @@ def tests_touching(path, root=ROOT):
 
     Committed only: the mutations run in a clone of HEAD, where an uncommitted test file does not exist.
     """
-    patterns = [_names_of(path)]
+    patterns = [_names_of(path, root)]
     if path.startswith("lib/"):
-        patterns += [_names_of(s) for s in scripts_importing(path, root)]
+        patterns += [_names_of(s, root) for s in scripts_importing(path, root)]
     tracked = subprocess.run(["git", "ls-files", "tests/test_*.py"], cwd=root, capture_output=True, text=True,
                              check=True).stdout.split()
     out = []
