@@ -402,7 +402,7 @@ mutation-yade: deps
 # The blind survey (issue 31; not in CI; hours on 2 cores): tests/tools/blind_mutations.json, chosen by a reviewer
 # who read only the code, each run against the tests a rule says touch it (tests/tools/blind_survey.py)
 mutation-blind: deps
-	$(PY) tests/tools/blind_survey.py --shuffle 1 --out $(RESULTS)/mutation_blind.json
+	mkdir -p $(RESULTS) && $(PY) tests/tools/blind_survey.py --shuffle 1 --jobs $(JOBS) --out $(RESULTS)/mutation_blind.json
 
 clean:
 	rm -rf $(RESULTS) report

@@ -12,7 +12,7 @@ test files that name the mutated module or script, and, for a ``lib`` module, al
 script importing it. Each mutation is applied to a fresh clone of HEAD and its tests run there
 (``yade_mutations.run``: killed = a test failed); each set of tests must first pass unmutated.
 
-    /usr/bin/python3 tests/tools/blind_survey.py [--only NAME ...] [--out FILE] [--list FILE]
+    /usr/bin/python3 tests/tools/blind_survey.py [--only NAME ...] [--out FILE] [--list FILE] [--jobs N]
 
 Hours on 2 cores (each mutation runs every YADE test its rule selects, up to the first failure);
 not part of make test. docs/testing.md gives the score.
@@ -62,18 +62,22 @@ def tests_touching(path, root=ROOT):
     """The committed test files that name ``path`` or (for a lib module) a yade script importing it.
 
     Committed only: the mutations run in a clone of HEAD, where an uncommitted test file does not exist.
+    Those naming ``path`` itself come first, then those that reach it through a script (each group in
+    name order): the tests run up to the first failure, so the order changes how long a killed
+    mutation takes, never its verdict.
     """
-    patterns = [_names_of(path, root)]
-    if path.startswith("lib/"):
-        patterns += [_names_of(s, root) for s in scripts_importing(path, root)]
+    direct = _names_of(path, root)
+    through = [_names_of(s, root) for s in scripts_importing(path, root)] if path.startswith("lib/") else []
     tracked = subprocess.run(["git", "ls-files", "tests/test_*.py"], cwd=root, capture_output=True, text=True,
                              check=True).stdout.split()
-    out = []
-    for test in sorted(os.path.join(root, t) for t in tracked):
-        text = open(test).read()
-        if any(p.search(text) for p in patterns):
-            out.append(os.path.relpath(test, root))
-    return tuple(out)
+    first, then = [], []
+    for test in sorted(tracked):
+        text = open(os.path.join(root, test)).read()
+        if direct.search(text):
+            first.append(test)
+        elif any(p.search(text) for p in through):
+            then.append(test)
+    return tuple(first + then)
 
 
 def load(list_path=LIST):
@@ -100,6 +104,7 @@ def main(argv=None):
                         help="run the mutations in a random order (this seed), so that a survey stopped early "
                              "has run a random sample of the list, not its first files")
     parser.add_argument("--timeout", type=float, default=1800.0, help="s a mutation's tests may run (default 1800)")
+    parser.add_argument("--jobs", type=int, default=1, help="mutations side by side, one per core (default 1)")
     parser.add_argument("--show-tests", action="store_true", help="print each mutation's tests and stop")
     args = parser.parse_args(argv)
     mutations = load(args.list)
@@ -110,7 +115,7 @@ def main(argv=None):
     if args.shuffle is not None:
         random.Random(args.shuffle).shuffle(mutations)
     return yade_mutations.survey(mutations, args.only, args.out, check_baseline=not args.no_baseline,
-                                 timeout_s=args.timeout)
+                                 timeout_s=args.timeout, jobs=args.jobs)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,9 @@ import os
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -130,18 +132,29 @@ def apply(m, repo):
         stream.write(text.replace(m.old, m.new))
 
 
+def _first_failure(output):
+    """The id of the first test pytest reports FAILED in ``output`` (its short summary), or None."""
+    for line in output.splitlines():
+        if line.startswith("FAILED "):
+            return line[len("FAILED "):].split(" - ", 1)[0].strip()
+    return None
+
+
 def _pytest(repo, tests, timeout_s):
-    """pytest's exit code (1: a test failed; None: still running after ``timeout_s``), seconds and its last
-    line. A timeout is not counted as a kill: on a busy machine it says nothing about the mutation."""
+    """pytest's exit code (1: a test failed; None: still running after ``timeout_s``), seconds, its last
+    line and the first test that failed. A timeout is not counted as a kill: on a busy machine it says
+    nothing about the mutation. Each run has its own ``--basetemp`` inside ``repo``: two surveys' pytest
+    sessions side by side would otherwise share (and prune) one numbered temporary root."""
     start = time.time()
     try:
-        out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests],
+        out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
+                              "--basetemp", os.path.join(repo, ".pytest-tmp"), *tests],
                              cwd=repo, capture_output=True, text=True, timeout=timeout_s,
                              env=dict(os.environ, YADE_REQUIRED="1"))
     except subprocess.TimeoutExpired:
-        return None, round(time.time() - start, 1), f"timeout after {timeout_s} s"
+        return None, round(time.time() - start, 1), f"timeout after {timeout_s} s", None
     tail = (out.stdout + out.stderr).strip().splitlines()[-1:] or [""]
-    return out.returncode, round(time.time() - start, 1), tail[0]
+    return out.returncode, round(time.time() - start, 1), tail[0], _first_failure(out.stdout)
 
 
 def baseline(tests, timeout_s=1800, commit=None):
@@ -149,7 +162,7 @@ def baseline(tests, timeout_s=1800, commit=None):
     with tempfile.TemporaryDirectory(prefix="mutation-baseline-") as tmp:
         repo = os.path.join(tmp, "repo")
         clone(repo, commit)
-        return _pytest(repo, tests, timeout_s)
+        return _pytest(repo, tests, timeout_s)[:3]
 
 
 def run(m, timeout_s=1800, commit=None):
@@ -158,22 +171,45 @@ def run(m, timeout_s=1800, commit=None):
         repo = os.path.join(tmp, "repo")
         clone(repo, commit)
         apply(m, repo)
-        code, seconds, last = _pytest(repo, m.tests, timeout_s)
+        code, seconds, last, failed = _pytest(repo, m.tests, timeout_s)
         return {"name": m.name, "path": m.path, "kind": m.kind, "killed": code == 1, "timeout": code is None,
-                "pytest_exit": code, "seconds": seconds, "last_line": last}
+                "pytest_exit": code, "seconds": seconds, "last_line": last, "first_failure": failed}
 
 
-def survey(mutations, only=None, out=None, check_baseline=True, timeout_s=1800):
+def _record(m, r):
+    """The verdict line printed for a mutation's record."""
+    if r.get("invalid"):
+        return f"INVALID  {m.name:26s} ({r.get('why', 'its tests fail unmutated')})"
+    if not r["tests"]:
+        return f"SURVIVED {m.name:26s} (no test touches {m.path})"
+    verdict = "TIMEOUT " if r["timeout"] else "killed  " if r["killed"] else "SURVIVED"
+    by = f"  by {r['first_failure']}" if r.get("first_failure") else ""
+    return f"{verdict} {m.name:26s} {r['seconds']:7.1f} s  {m.kind}{by}"
+
+
+def _write(out, payload):
+    """Write ``payload`` to ``out`` whole: a temporary file beside it, renamed over it."""
+    tmp = f"{out}.{os.getpid()}.tmp"
+    with open(tmp, "w") as stream:
+        json.dump(payload, stream, indent=2)
+    os.replace(tmp, out)
+
+
+def survey(mutations, only=None, out=None, check_baseline=True, timeout_s=1800, jobs=1):
     """Run ``mutations`` (those named in ``only``, default all); print and optionally write the records.
 
     Returns the exit status: 0 when every mutation was valid and killed. A mutation that no test touches
     survives without a run (``tests`` empty: running pytest on nothing would run the whole suite).
     ``check_baseline=False`` skips the unmutated runs (when the whole suite is known to pass at HEAD: its
-    ``make test``); the records say so.
+    ``make test``); the records say so. ``jobs`` mutations run side by side, each in its own clone (one
+    per core: the YADE tests are single-threaded). ``out`` is rewritten whole after each mutation, with
+    ``complete`` false until the last, so a survey stopped early keeps the verdicts it reached.
     """
     # every clone at the commit the survey started on, whatever is committed while it runs
     head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True,
                           check=True).stdout.strip()
+    if jobs < 1:
+        raise SystemExit(f"jobs must be at least 1 (got {jobs})")
     chosen = [m for m in mutations if only is None or m.name in only]
     unknown = set(only or ()) - {m.name for m in mutations}
     if unknown:
@@ -186,37 +222,50 @@ def survey(mutations, only=None, out=None, check_baseline=True, timeout_s=1800):
         code, seconds, last = baseline(tests, timeout_s, commit=head)
         passing[tests] = code == 0
         print(f"{'baseline' if code == 0 else 'BASELINE FAILS'} {' '.join(tests)} ({seconds:.1f} s: {last})", flush=True)
-    records = []
-    for m in chosen:
+
+    def one(m):
+        base = {"name": m.name, "path": m.path, "kind": m.kind}
         if not m.tests:
-            records.append({"name": m.name, "path": m.path, "kind": m.kind, "killed": False, "tests": []})
-            print(f"SURVIVED {m.name:26s} (no test touches {m.path})", flush=True)
-            continue
+            return dict(base, killed=False, tests=[])
         if not passing[m.tests]:
-            records.append({"name": m.name, "path": m.path, "kind": m.kind, "killed": False, "invalid": True})
-            print(f"INVALID  {m.name:26s} (its tests fail unmutated)", flush=True)
-            continue
+            return dict(base, killed=False, invalid=True)
         try:
             r = run(m, timeout_s, commit=head)
         except SystemExit as stale:   # its text is no longer in its file exactly once
-            records.append({"name": m.name, "path": m.path, "kind": m.kind, "killed": False, "invalid": True,
-                            "why": str(stale)})
-            print(f"INVALID  {m.name:26s} ({stale})", flush=True)
-            continue
+            return dict(base, killed=False, invalid=True, why=str(stale))
         r["tests"] = list(m.tests)
-        records.append(r)
-        verdict = "TIMEOUT " if r["timeout"] else "killed  " if r["killed"] else "SURVIVED"
-        print(f"{verdict} {m.name:26s} {r['seconds']:7.1f} s  {m.kind}", flush=True)
-    # a timeout decides nothing (rerun it on a quiet machine), like an invalid mutation
-    valid = [r for r in records if not r.get("invalid") and not r.get("timeout")]
-    killed = sum(r["killed"] for r in valid)
-    print(f"{killed} of {len(valid)} mutations killed ({100.0 * killed / max(1, len(valid)):.0f} %); "
-          f"{len(records) - len(valid)} invalid or timed out")
+        return r
+
+    records = [None] * len(chosen)
+    lock = threading.Lock()
+
+    def payload(complete):
+        done = [r for r in records if r is not None]
+        # a timeout decides nothing (rerun it on a quiet machine), like an invalid mutation
+        valid = [r for r in done if not r.get("invalid") and not r.get("timeout")]
+        killed = sum(r["killed"] for r in valid)
+        return {"killed": killed, "valid": len(valid), "total": len(done), "listed": len(chosen),
+                "complete": complete, "baseline_checked": check_baseline, "head": head, "jobs": jobs,
+                "mutations": done}
+
+    def task(i):
+        r = one(chosen[i])
+        with lock:
+            records[i] = r
+            print(_record(chosen[i], r), flush=True)
+            if out:
+                _write(out, payload(complete=False))
+
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        for f in [pool.submit(task, i) for i in range(len(chosen))]:
+            f.result()
+    final = payload(complete=True)
+    print(f"{final['killed']} of {final['valid']} mutations killed "
+          f"({100.0 * final['killed'] / max(1, final['valid']):.0f} %); "
+          f"{final['total'] - final['valid']} invalid or timed out")
     if out:
-        with open(out, "w") as stream:
-            json.dump({"killed": killed, "valid": len(valid), "total": len(records), "baseline_checked": check_baseline,
-                       "head": head, "mutations": records}, stream, indent=2)
-    return 0 if killed == len(valid) == len(records) else 1
+        _write(out, final)
+    return 0 if final["killed"] == final["valid"] == final["total"] else 1
 
 
 def main(argv=None):
