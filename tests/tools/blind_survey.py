@@ -39,8 +39,11 @@ def _names_of(path, root=ROOT):
     names = [re.escape(path), re.escape(module) + r"\b"]
     parent, leaf = os.path.split(stem)
     if os.path.exists(os.path.join(root, parent, "__init__.py")) and "/" in parent:
-        # a module of a subpackage (analysis/residual/selection.py): the tests import the package
+        # a module of a subpackage (analysis/residual/selection.py): the tests import the package, by its
+        # dotted name or from its parent (from analysis import residual)
         names.append(re.escape(parent.replace("/", ".")) + r"\b")
+        grand, sub = os.path.split(parent)
+        names.append(r"from\s+%s\s+import\s+[^\n]*\b%s\b" % (re.escape(grand.replace("/", ".")), re.escape(sub)))
     if parent in ("lib", "analysis", "calibration", "loads") or parent.startswith(("lib/", "analysis/")):
         names.append(r"from\s+%s\s+import\s+[^\n]*\b%s\b" % (re.escape(parent.replace("/", ".")), re.escape(leaf)))
     if parent == "yade_scripts":
