@@ -177,6 +177,10 @@ def test_the_white_bic_and_its_floor():
     assert residual.bic(0.5 * 10 * (3e-12) ** 2, 10, 1, 3.0) == residual.bic(0.0, 10, 1, 3.0)
     assert residual.bic(2 * 10 * (3e-12) ** 2, 10, 1, 3.0) > residual.bic(0.0, 10, 1, 3.0)
     assert residual.bic(0.0, 10, 1, 0.01) == pytest.approx(10 * np.log((1e-14) ** 2) + np.log(10))  # a small scale
+    # all-zero data (scale 0) fitted exactly: floored at the smallest positive double, finite, not -inf
+    tiny = np.finfo(float).tiny
+    assert residual.bic(0.0, 10, 1, 0.0) == pytest.approx(10 * np.log(tiny / 10) + np.log(10))
+    assert residual.bic(tiny / 2, 10, 1, 0.0) == residual.bic(0.0, 10, 1, 0.0) < residual.bic(2 * tiny, 10, 1, 0.0)
 
 
 def test_whitening_is_prais_winsten():
@@ -240,6 +244,8 @@ def test_the_ar1_bic_given_or_fitted_phi():
     # floored like the white BIC
     value, _, _ = residual.bic_ar1(np.zeros(10), 1, 3.0, phi=0.5)
     assert value == pytest.approx(10 * np.log((3e-12) ** 2) - np.log(0.75) + np.log(10))
+    value, _, _ = residual.bic_ar1(np.zeros(10), 1, 0.0, phi=0.5)
+    assert value == pytest.approx(10 * np.log(np.finfo(float).tiny / 10) - np.log(0.75) + np.log(10))
 
 
 def test_ljung_box_is_its_formula():

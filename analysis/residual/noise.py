@@ -36,12 +36,17 @@ NOISE_PROFILE_MIN_RATIO = 1.5
 NOISE_PROFILE_CONFIDENCE = 0.999
 
 
+def _rss_floor(n, scale):
+    """The smallest RSS a BIC takes: (1e-12 scale)^2 n, so that an exact fit stays finite, and never
+    below the smallest positive double (a zero ``scale``, all-zero data, would floor it at 0)."""
+    return max(n * (1e-12 * scale) ** 2, np.finfo(float).tiny)
+
+
 def bic(rss, n, k, scale):
-    """White-noise BIC = n ln(RSS/n) + k ln(n); the RSS is floored at (1e-12 scale)^2 n so an
+    """White-noise BIC = n ln(RSS/n) + k ln(n); the RSS is floored (:func:`_rss_floor`) so an
     exact fit stays finite. ``scale`` is a y magnitude (y units). (The loop scores its model
     runs with it; a diagnosis uses :func:`bic_ar1`, which is this at phi = 0.)"""
-    floor = n * (1e-12 * max(scale, 1e-300)) ** 2
-    return float(n * np.log(max(rss, floor) / n) + k * np.log(n))
+    return float(n * np.log(max(rss, _rss_floor(n, scale)) / n) + k * np.log(n))
 
 
 def whiten(v, phi):
@@ -122,8 +127,7 @@ def bic_ar1(e, k, scale, phi=None):
     else:
         u = whiten(e, phi)
         urss = float(np.dot(u, u))
-    floor = n * (1e-12 * max(scale, 1e-300)) ** 2
-    value = n * np.log(max(urss, floor) / n) - np.log(1.0 - phi * phi) + k * np.log(n)
+    value = n * np.log(max(urss, _rss_floor(n, scale)) / n) - np.log(1.0 - phi * phi) + k * np.log(n)
     return float(value), float(phi), float(urss)
 
 
