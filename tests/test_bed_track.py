@@ -173,6 +173,25 @@ def test_track_sleeper_follows_load_and_base_pressure_balances(smoke_track):
     assert stress[~loaded].min() > -0.01 * stress[loaded].mean()
 
 
+def test_track_applies_the_papers_eq2_with_its_own_parameters(smoke_track):
+    """The load column is Eq. 2, F(t) = F0 (-1 - sin(2 pi f t - pi/2)), of the run's own F0 and f (the
+    paper's 60 kN and 10 Hz by default), written here from the paper, not from loads.eq2: the base
+    pressure balance above compares the bed's push with this column, so a wrong load would pass there."""
+    folder = smoke_track["root"] / "track" / "t"
+    params = json.loads((folder / "params.json").read_text())["parameters"]
+    summary = json.loads((folder / "summary.json").read_text())
+    series = pd.read_csv(folder / "series.csv")
+    f0, f = params["f0_kN"], params["frequency_hz"]
+    assert (f0, f) == (PAPER["setup.eq2_F0"]["value"], PAPER["setup.eq2_f"]["value"])
+    t, load = series["time_s"].to_numpy(), series["load_kN"].to_numpy()
+    on = t <= summary["load_end_s"] + 1e-9
+    expected = np.where(on, f0 * (-1.0 - np.sin(2 * np.pi * f * t - np.pi / 2)), 0.0)
+    # held over each sampling period: off by at most the load's steepest change over one period
+    held = 2 * np.pi * f * f0 * summary["sample_period_s"]
+    assert np.abs(load - expected).max() <= 1.01 * held + 1e-6, np.abs(load - expected).max()
+    assert summary["peak_load_kN"] == pytest.approx(-2 * f0, abs=held)   # the paper's 120 kN
+
+
 def test_track_sleeper_comes_back_between_cycles(smoke_track):
     series = pd.read_csv(smoke_track["root"] / "track" / "t" / "series.csv")
     t, d = series["time_s"].to_numpy(), series["sleeper_displacement_mm"].to_numpy()

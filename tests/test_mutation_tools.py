@@ -128,7 +128,8 @@ def test_the_first_failure_is_read_from_pytests_short_summary():
            "FAILED tests/test_a.py::test_one[1-True] - assert 1 == 2 - and more\n"
            "FAILED tests/test_b.py::test_two - x\n1 failed, 2 passed in 0.1s\n")
     assert yade_mutations._first_failure(out) == "tests/test_a.py::test_one[1-True]"
-    assert yade_mutations._first_failure("ERROR tests/test_a.py - x\n1 error\n") is None
+    # a fixture that failed (the mutated script's run stopped): an error, named as one
+    assert yade_mutations._first_failure("ERROR tests/test_a.py::test_x - Fail\n1 error\n") == "ERROR tests/test_a.py::test_x"
     assert yade_mutations._first_failure("") is None
 
 
@@ -140,7 +141,8 @@ def test_a_failing_test_is_exit_1_with_its_id_and_a_test_still_running_is_a_time
     code, seconds, last, failed = yade_mutations._pytest(repo, ["tests/test_t.py::test_ok",
                                                                 "tests/test_t.py::test_bad"], 60)
     assert (code, failed) == (1, "tests/test_t.py::test_bad") and "1 failed, 1 passed" in last
-    assert os.path.isdir(os.path.join(repo, ".pytest-tmp", "test_ok0"))  # its own temporary root
+    # its own temporary root, beside the clone, not in it (a test's tmp_path is outside the repository)
+    assert os.path.isdir(tmp_path / "pytest-tmp" / "test_ok0") and not os.path.exists(os.path.join(repo, "pytest-tmp"))
     code, _, last, failed = yade_mutations._pytest(repo, ["tests/test_t.py::test_ok"], 60)
     assert (code, failed) == (0, None)
     code, seconds, last, failed = yade_mutations._pytest(repo, ["tests/test_t.py::test_slow"], 2)

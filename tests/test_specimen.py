@@ -1,5 +1,6 @@
 """Smoke runs of the uniaxial compression specimen under yade: physics, not copied numbers."""
 import json
+import math
 import os
 import subprocess
 
@@ -55,6 +56,26 @@ def test_bonds_break_as_it_softens(smoke_run):
     # faster after the peak than on the way up; the smoke specimen has ~370 bonds and its post-peak only a
     # handful of breaks (seed 7: 4 at 1/s unscaled, 3.5x the pre-peak rate; 3 with the density scaling, 1.3x)
     assert broken[-1] > broken[i] and rate_after > rate_before, "damage accelerates after the peak"
+
+
+def test_the_inertial_number_is_read_with_the_density_the_dynamics_sees(smoke_run):
+    """I = (strain rate) d sqrt(rho / p) (GDR MiDi 2004) with d the mortar spheres' mean diameter, p the plane
+    mean stress at the peak (half the axial stress of an unconfined test) and rho the mortar's density times
+    the density scaling: the scaled masses are what the dynamics integrates, so the quasi-static claim
+    (I < 1e-3) must be made with them. The strain rate is the platens' closing read from the series (strain
+    over time: the step is re-estimated during a run)."""
+    _, folder, _ = smoke_run
+    series = pd.read_csv(folder / "series.csv")
+    summary = json.loads((folder / "summary.json").read_text())
+    params = json.loads((folder / "params.json").read_text())
+    rate = np.polyfit(series["time_s"], series["strain"], 1)[0]
+    scaling = params["derived"]["density_scaling"]
+    assert scaling == summary["density_scaling"] > 1          # smoke resolution scales its masses
+    rho = scaling * params["calibration"]["mortar_density_kg_m3"]
+    d = params["derived"]["thickness_m"]                      # one mean mortar diameter (docs/specimen.md)
+    p = 0.5 * summary["peak_stress_MPa"] * 1e6
+    assert summary["inertial_number_at_peak"] == pytest.approx(rate * d * math.sqrt(rho / p), rel=0.01)
+    assert summary["inertial_number_at_peak"] < 1e-3
 
 
 def test_summary_agrees_with_series_and_files_are_complete(smoke_run):

@@ -133,22 +133,31 @@ def apply(m, repo):
 
 
 def _first_failure(output):
-    """The id of the first test pytest reports FAILED in ``output`` (its short summary), or None."""
+    """The first test pytest's short summary reports FAILED, or (a fixture or collection that failed: a
+    yade run of the mutated code that stopped) ERROR, as "ERROR <id>"; None when it reports neither."""
     for line in output.splitlines():
-        if line.startswith("FAILED "):
-            return line[len("FAILED "):].split(" - ", 1)[0].strip()
+        for word, prefix in (("FAILED ", ""), ("ERROR ", "ERROR ")):
+            if line.startswith(word):
+                return prefix + line[len(word):].split(" - ", 1)[0].strip()
     return None
+
+
+def basetemp_for(repo):
+    """pytest's temporary root for the tests run in the clone ``repo``: a sibling of it."""
+    return os.path.join(os.path.dirname(os.path.abspath(repo)), "pytest-tmp")
 
 
 def _pytest(repo, tests, timeout_s):
     """pytest's exit code (1: a test failed; None: still running after ``timeout_s``), seconds, its last
     line and the first test that failed. A timeout is not counted as a kill: on a busy machine it says
-    nothing about the mutation. Each run has its own ``--basetemp`` inside ``repo``: two surveys' pytest
-    sessions side by side would otherwise share (and prune) one numbered temporary root."""
+    nothing about the mutation. Each run has its own ``--basetemp``, beside ``repo`` (in the clone's own
+    temporary folder): pytest sessions side by side would otherwise share (and prune) one numbered
+    temporary root. Not inside ``repo``: tests that hand the report a results folder outside the
+    repository (tmp_path) would then hand it one inside, and fail on the unmutated code."""
     start = time.time()
     try:
         out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
-                              "--basetemp", os.path.join(repo, ".pytest-tmp"), *tests],
+                              "--basetemp", basetemp_for(repo), *tests],
                              cwd=repo, capture_output=True, text=True, timeout=timeout_s,
                              env=dict(os.environ, YADE_REQUIRED="1"))
     except subprocess.TimeoutExpired:
