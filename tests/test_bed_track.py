@@ -49,6 +49,11 @@ def test_the_circles_stress_rule_balances_the_weight_of_the_bed_at_rest(smoke):
     for layer, c in check.items():
         assert 0.85 <= c["strip_over_overburden"] <= 1.10, (layer, c["strip_stress_kPa"], c["overburden_kPa"])
         assert len(c["circle_stress_kPa"]) == len(c["circle_x_m"]) > 1
+        # the circles' own volume (pi r^2 t), which the band does not use: one circle strays with the force
+        # network (SD ~half the mean at rest), the mean of the circles along the bed by ~1/sqrt(n) of that,
+        # so it must read the overburden within ~3 of those standard errors
+        circles = np.asarray(c["circle_stress_kPa"])
+        assert 0.6 <= circles.mean() / c["overburden_kPa"] <= 1.5, (layer, circles, c["overburden_kPa"])
     # the deeper the band, the more weight above it
     assert check["ballast"]["overburden_kPa"] < check["asphalt"]["overburden_kPa"] < check["subgrade"]["overburden_kPa"]
 
