@@ -149,8 +149,11 @@ FIRST_MODULES = ("test_bed_track.py", "test_loop.py", "test_loop_resistance.py",
 
 
 def pytest_collection_modifyitems(config, items):
-    order = {name: i for i, name in enumerate(FIRST_MODULES)}
-    items.sort(key=lambda item: order.get(os.path.basename(str(item.fspath)), len(FIRST_MODULES)))
+    # the mutation surveys (tests/tools/yade_mutations.py) run their files in the order they give, up to the
+    # first failure: the files that name the mutated code first
+    if os.environ.get("TESTS_IN_GIVEN_ORDER") != "1":
+        order = {name: i for i, name in enumerate(FIRST_MODULES)}
+        items.sort(key=lambda item: order.get(os.path.basename(str(item.fspath)), len(FIRST_MODULES)))
     if yade_available():
         return
     needing = [item for item in items if item.get_closest_marker("yade")]

@@ -135,7 +135,8 @@ def test_the_first_failure_is_read_from_pytests_short_summary():
 
 def test_a_failing_test_is_exit_1_with_its_id_and_a_test_still_running_is_a_timeout(tmp_path):
     repo = str(tmp_path / "repo")
-    _write(repo, "tests/test_t.py", "import time\n\ndef test_ok(tmp_path):\n    pass\n\n"
+    _write(repo, "tests/test_t.py", "import os, time\n\ndef test_ok(tmp_path):\n"
+                                    "    assert os.environ['TESTS_IN_GIVEN_ORDER'] == '1'\n\n"
                                     "def test_bad():\n    assert 1 == 2\n\n"
                                     "def test_slow():\n    time.sleep(30)\n")
     code, seconds, last, failed = yade_mutations._pytest(repo, ["tests/test_t.py::test_ok",
@@ -237,3 +238,17 @@ def test_the_blind_surveys_show_tests_lists_and_runs_nothing(monkeypatch, capsys
     with open(blind_survey.LIST) as stream:
         names = [e["name"] for e in json.load(stream)]
     assert [line.split()[0] for line in lines] == names and seen == []
+
+
+def test_the_suite_keeps_its_longest_first_order_unless_a_survey_asks_for_the_order_given():
+    files = ["tests/test_params.py", "tests/test_bed_track.py"]   # test_bed_track leads conftest's order
+
+    def first_file(**env):
+        out = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider",
+                              *files], cwd=ROOT, capture_output=True, text=True,
+                             env={k: v for k, v in dict(os.environ, **env).items() if v is not None})
+        assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+        return out.stdout.splitlines()[0].split("::")[0]
+
+    assert first_file(TESTS_IN_GIVEN_ORDER=None) == "tests/test_bed_track.py"
+    assert first_file(TESTS_IN_GIVEN_ORDER="1") == "tests/test_params.py"

@@ -152,14 +152,15 @@ def _pytest(repo, tests, timeout_s):
     line and the first test that failed. A timeout is not counted as a kill: on a busy machine it says
     nothing about the mutation. Each run has its own ``--basetemp``, beside ``repo`` (in the clone's own
     temporary folder): pytest sessions side by side would otherwise share (and prune) one numbered
-    temporary root. Not inside ``repo``: tests that hand the report a results folder outside the
+    temporary root. The files run in the order given (``TESTS_IN_GIVEN_ORDER``: conftest.py leaves its
+    longest-first module order to make test's workers). Not inside ``repo``: tests that hand the report a results folder outside the
     repository (tmp_path) would then hand it one inside, and fail on the unmutated code."""
     start = time.time()
     try:
         out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
                               "--basetemp", basetemp_for(repo), *tests],
                              cwd=repo, capture_output=True, text=True, timeout=timeout_s,
-                             env=dict(os.environ, YADE_REQUIRED="1"))
+                             env=dict(os.environ, YADE_REQUIRED="1", TESTS_IN_GIVEN_ORDER="1"))
     except subprocess.TimeoutExpired:
         return None, round(time.time() - start, 1), f"timeout after {timeout_s} s", None
     tail = (out.stdout + out.stderr).strip().splitlines()[-1:] or [""]
