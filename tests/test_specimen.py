@@ -44,6 +44,37 @@ def test_stress_rises_peaks_and_softens(smoke_run):
     assert (series["strain"].diff().dropna() > 0).all(), "platens only close"
 
 
+def _stop_edges(folder):
+    """Per sample of a run: past the laboratory curve's last strain? below stop_fraction of the peak so far,
+    after the peak? (strain, the two flags, the laboratory's last strain)"""
+    series = pd.read_csv(folder / "series.csv")
+    params = json.loads((folder / "params.json").read_text())["parameters"]
+    end = float(pd.read_csv(os.path.join(ROOT, "calibration", "specimen", "lab_curve.csv"))["strain"].max())
+    strain, stress = series["strain"].to_numpy(), series["stress_MPa"].to_numpy()
+    fallen = (stress < params["stop_fraction"] * np.maximum.accumulate(stress)) & (strain > strain[np.argmax(stress)])
+    return strain, strain >= end, fallen, end
+
+
+def test_the_run_covers_the_laboratory_curve_and_stops_at_the_first_sample_past_both_edges(smoke_run):
+    """A run ends once its stress has fallen below stop_fraction of its peak *and* it has passed the laboratory
+    curve's last strain (the seeds' mean curve needs every seed there), at the first sample where both hold."""
+    _, folder, _ = smoke_run
+    strain, past_end, fallen, end = _stop_edges(folder)
+    done = past_end & fallen
+    assert done[-1], (strain[-1], end)
+    assert not done[:-1].any(), "it went on past a sample where both edges were passed"
+
+
+def test_a_run_that_softens_before_the_laboratory_curves_end_goes_on_to_it(tmp_path):
+    # stop_fraction 0.95: seed 7's stress falls below 95 % of its peak before the laboratory's last strain,
+    # so the strain edge alone must keep the run going
+    out = smoke(tmp_path, "run_name=s", "seed=7", "stop_fraction=0.95")
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    strain, past_end, fallen, end = _stop_edges(tmp_path / "specimen" / "s")
+    assert (fallen & ~past_end).any(), "the case does not test the edge: re-pick the fraction or the seed"
+    assert past_end[-1] and fallen[-1] and not (past_end & fallen)[:-1].any(), (strain[-1], end)
+
+
 def test_bonds_break_as_it_softens(smoke_run):
     _, folder, _ = smoke_run
     series = pd.read_csv(folder / "series.csv")
