@@ -252,3 +252,13 @@ def test_the_suite_keeps_its_longest_first_order_unless_a_survey_asks_for_the_or
 
     assert first_file(TESTS_IN_GIVEN_ORDER=None) == "tests/test_bed_track.py"
     assert first_file(TESTS_IN_GIVEN_ORDER="1") == "tests/test_params.py"
+
+
+def test_a_survey_run_deselects_the_checks_that_fail_on_any_mutation_of_their_line(tmp_path, monkeypatch):
+    repo = str(tmp_path / "repo")
+    _write(repo, "tests/test_layout.py", "def test_the_yade_side_mutation_list_matches_the_code():\n"
+                                         "    assert False\n\ndef test_other():\n    pass\n")
+    code, _, last, failed = yade_mutations._pytest(repo, ["tests/test_layout.py"], 60)
+    assert (code, failed) == (0, None) and "1 passed, 1 deselected" in last
+    monkeypatch.setattr(yade_mutations, "NOT_A_CATCH", ())
+    assert yade_mutations._pytest(repo, ["tests/test_layout.py"], 60)[0] == 1

@@ -142,6 +142,11 @@ def _first_failure(output):
     return None
 
 
+# Tests that fail on a mutation whatever the mutated code then does, deselected in every survey run: the check
+# that this file's pieces are in the code exactly once (a blind mutation of the same line fails it).
+NOT_A_CATCH = ("tests/test_layout.py::test_the_yade_side_mutation_list_matches_the_code",)
+
+
 def basetemp_for(repo):
     """pytest's temporary root for the tests run in the clone ``repo``: a sibling of it."""
     return os.path.join(os.path.dirname(os.path.abspath(repo)), "pytest-tmp")
@@ -158,7 +163,8 @@ def _pytest(repo, tests, timeout_s):
     start = time.time()
     try:
         out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
-                              "--basetemp", basetemp_for(repo), *tests],
+                              "--basetemp", basetemp_for(repo),
+                              *(a for t in NOT_A_CATCH for a in ("--deselect", t)), *tests],
                              cwd=repo, capture_output=True, text=True, timeout=timeout_s,
                              env=dict(os.environ, YADE_REQUIRED="1", TESTS_IN_GIVEN_ORDER="1"))
     except subprocess.TimeoutExpired:
