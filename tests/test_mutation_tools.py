@@ -150,6 +150,11 @@ def test_a_failing_test_is_exit_1_with_its_id_and_a_test_still_running_is_a_time
     assert code is None and failed is None and last == "timeout after 2 s" and 2 <= seconds < 30
     code, _, _, _ = yade_mutations._pytest(repo, ["tests/test_none.py"], 60)   # a usage error is not a kill
     assert code not in (0, 1)
+    # a test whose own subprocess timed out (run_yade's timeout= on a loaded machine): undecided, not a kill
+    _write(repo, "tests/test_sub.py", "import subprocess, sys\n\ndef test_run():\n"
+                                      "    subprocess.run([sys.executable, '-c', 'import time; time.sleep(30)'], timeout=1)\n")
+    code, _, last, failed = yade_mutations._pytest(repo, ["tests/test_sub.py"], 60)
+    assert code is None and failed == "tests/test_sub.py::test_run" and last.startswith("a test's own subprocess timed out")
 
 
 # --- counting and writing the verdicts --------------------------------------------------------------

@@ -135,11 +135,25 @@ def apply(m, repo):
 def _first_failure(output):
     """The first test pytest's short summary reports FAILED, or (a fixture or collection that failed: a
     yade run of the mutated code that stopped) ERROR, as "ERROR <id>"; None when it reports neither."""
+    line = _first_failure_line(output)
+    if line is None:
+        return None
+    word, rest = line.split(" ", 1)
+    return ("ERROR " if word == "ERROR" else "") + rest.split(" - ", 1)[0].strip()
+
+
+def _first_failure_line(output):
     for line in output.splitlines():
-        for word, prefix in (("FAILED ", ""), ("ERROR ", "ERROR ")):
-            if line.startswith(word):
-                return prefix + line[len(word):].split(" - ", 1)[0].strip()
+        if line.startswith(("FAILED ", "ERROR ")):
+            return line
     return None
+
+
+def timed_out_inside(output):
+    """Did the first failure come from a subprocess's own timeout inside a test (a yade run given
+    ``timeout=`` by run_yade)? On a loaded machine that is the machine, not the mutation: undecided."""
+    line = _first_failure_line(output)
+    return line is not None and "TimeoutExpired" in line
 
 
 # Tests that fail on a mutation whatever the mutated code then does, deselected in every survey run: the check
@@ -153,9 +167,9 @@ def basetemp_for(repo):
 
 
 def _pytest(repo, tests, timeout_s):
-    """pytest's exit code (1: a test failed; None: still running after ``timeout_s``), seconds, its last
-    line and the first test that failed. A timeout is not counted as a kill: on a busy machine it says
-    nothing about the mutation. Each run has its own ``--basetemp``, beside ``repo`` (in the clone's own
+    """pytest's exit code (1: a test failed; None: still running after ``timeout_s``, or failed first on a
+    subprocess timeout of its own), seconds, its last line and the first test that failed. A timeout is not
+    counted as a kill: on a busy machine it says nothing about the mutation. Each run has its own ``--basetemp``, beside ``repo`` (in the clone's own
     temporary folder): pytest sessions side by side would otherwise share (and prune) one numbered
     temporary root. The files run in the order given (``TESTS_IN_GIVEN_ORDER``: conftest.py leaves its
     longest-first module order to make test's workers). Not inside ``repo``: tests that hand the report a results folder outside the
@@ -170,6 +184,9 @@ def _pytest(repo, tests, timeout_s):
     except subprocess.TimeoutExpired:
         return None, round(time.time() - start, 1), f"timeout after {timeout_s} s", None
     tail = (out.stdout + out.stderr).strip().splitlines()[-1:] or [""]
+    if out.returncode == 1 and timed_out_inside(out.stdout):
+        return None, round(time.time() - start, 1), f"a test's own subprocess timed out: {tail[0]}", \
+            _first_failure(out.stdout)
     return out.returncode, round(time.time() - start, 1), tail[0], _first_failure(out.stdout)
 
 
