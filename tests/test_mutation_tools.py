@@ -220,7 +220,8 @@ def test_a_survey_writes_its_records_whole_after_each_mutation(tmp_path, monkeyp
     yade_mutations.survey([_m("a"), _m("b"), _m("c")], out=str(out), check_baseline=False)
     assert snapshots[0] is None
     assert [(s["total"], s["complete"]) for s in snapshots[1:]] == [(1, False), (2, False)]
-    assert json.loads(out.read_text())["complete"] is True and not list(tmp_path.glob("*.tmp"))
+    assert json.loads(out.read_text())["complete"] is True
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.json"]      # no temporary file left
 
 
 def test_a_survey_refuses_unknown_names_and_no_jobs_before_running_anything(monkeypatch):

@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 from analysis import stress_strain
+from lib import observations
 from conftest import ROOT, requires_yade, run_yade
 
 pytestmark = requires_yade
@@ -49,7 +50,8 @@ def _stop_edges(folder):
     after the peak? (strain, the two flags, the laboratory's last strain)"""
     series = pd.read_csv(folder / "series.csv")
     params = json.loads((folder / "params.json").read_text())["parameters"]
-    end = float(pd.read_csv(os.path.join(ROOT, "calibration", "specimen", "lab_curve.csv"))["strain"].max())
+    # the laboratory curve the script reads (lib/observations.REFERENCE_CURVES)
+    end = float(pd.read_csv(os.path.join(ROOT, observations.REFERENCE_CURVES["specimen"]))["strain"].max())
     strain, stress = series["strain"].to_numpy(), series["stress_MPa"].to_numpy()
     fallen = (stress < params["stop_fraction"] * np.maximum.accumulate(stress)) & (strain > strain[np.argmax(stress)])
     return strain, strain >= end, fallen, end

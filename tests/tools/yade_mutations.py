@@ -25,6 +25,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, ROOT)
+from analysis.io import write_json  # noqa: E402 (the repository root, above)
 
 
 @dataclass(frozen=True)
@@ -162,18 +164,22 @@ NOT_A_CATCH = ("tests/test_layout.py::test_the_yade_side_mutation_list_matches_t
 
 
 def basetemp_for(repo):
-    """pytest's temporary root for the tests run in the clone ``repo``: a sibling of it."""
+    """pytest's temporary root for the tests run in the clone ``repo``: a sibling of it, in the clone's own
+    temporary folder. Not inside ``repo``: the tests that hand the report a results folder outside the
+    repository (their tmp_path) would then hand it one inside, and fail on the unmutated code."""
     return os.path.join(os.path.dirname(os.path.abspath(repo)), "pytest-tmp")
 
 
 def _pytest(repo, tests, timeout_s):
     """pytest's exit code (1: a test failed; None: still running after ``timeout_s``, or failed first on a
     subprocess timeout of its own), seconds, its last line and the first test that failed. A timeout is not
-    counted as a kill: on a busy machine it says nothing about the mutation. Each run has its own ``--basetemp``, beside ``repo`` (in the clone's own
-    temporary folder): pytest sessions side by side would otherwise share (and prune) one numbered
-    temporary root. The files run in the order given (``TESTS_IN_GIVEN_ORDER``: conftest.py leaves its
-    longest-first module order to make test's workers). Not inside ``repo``: tests that hand the report a results folder outside the
-    repository (tmp_path) would then hand it one inside, and fail on the unmutated code."""
+    counted as a kill: on a busy machine it says nothing about the mutation.
+
+    Each run has its own ``--basetemp`` (:func:`basetemp_for`): pytest sessions side by side would otherwise
+    share (and prune) one numbered temporary root. The files run in the order given
+    (``TESTS_IN_GIVEN_ORDER``: conftest.py leaves its longest-first module order to make test's workers), and
+    the tests in :data:`NOT_A_CATCH` are deselected.
+    """
     start = time.time()
     try:
         out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
@@ -183,11 +189,11 @@ def _pytest(repo, tests, timeout_s):
                              env=dict(os.environ, YADE_REQUIRED="1", TESTS_IN_GIVEN_ORDER="1"))
     except subprocess.TimeoutExpired:
         return None, round(time.time() - start, 1), f"timeout after {timeout_s} s", None
+    seconds, failed = round(time.time() - start, 1), _first_failure(out.stdout)
     tail = (out.stdout + out.stderr).strip().splitlines()[-1:] or [""]
     if out.returncode == 1 and timed_out_inside(out.stdout):
-        return None, round(time.time() - start, 1), f"a test's own subprocess timed out: {tail[0]}", \
-            _first_failure(out.stdout)
-    return out.returncode, round(time.time() - start, 1), tail[0], _first_failure(out.stdout)
+        return None, seconds, f"a test's own subprocess timed out: {tail[0]}", failed
+    return out.returncode, seconds, tail[0], failed
 
 
 def baseline(tests, timeout_s=1800, commit=None):
@@ -218,14 +224,6 @@ def _record(m, r):
     verdict = "TIMEOUT " if r["timeout"] else "killed  " if r["killed"] else "SURVIVED"
     by = f"  by {r['first_failure']}" if r.get("first_failure") else ""
     return f"{verdict} {m.name:26s} {r['seconds']:7.1f} s  {m.kind}{by}"
-
-
-def _write(out, payload):
-    """Write ``payload`` to ``out`` whole: a temporary file beside it, renamed over it."""
-    tmp = f"{out}.{os.getpid()}.tmp"
-    with open(tmp, "w") as stream:
-        json.dump(payload, stream, indent=2)
-    os.replace(tmp, out)
 
 
 def survey(mutations, only=None, out=None, check_baseline=True, timeout_s=1800, jobs=1):
@@ -287,7 +285,7 @@ def survey(mutations, only=None, out=None, check_baseline=True, timeout_s=1800, 
             records[i] = r
             print(_record(chosen[i], r), flush=True)
             if out:
-                _write(out, payload(complete=False))
+                write_json(out, payload(complete=False))
 
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         for f in [pool.submit(task, i) for i in range(len(chosen))]:
@@ -297,7 +295,7 @@ def survey(mutations, only=None, out=None, check_baseline=True, timeout_s=1800, 
           f"({100.0 * final['killed'] / max(1, final['valid']):.0f} %); "
           f"{final['total'] - final['valid']} invalid or timed out")
     if out:
-        _write(out, final)
+        write_json(out, final)
     return 0 if final["killed"] == final["valid"] == final["total"] else 1
 
 
